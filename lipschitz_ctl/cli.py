@@ -1,0 +1,233 @@
+"""``lipschitz-ctl``: the command-line interface.
+
+Examples
+--------
+::
+
+    lipschitz-ctl list
+    lipschitz-ctl design flexible-link --json
+    lipschitz-ctl simulate flexible-link --out out/flexible-link
+    lipschitz-ctl simulate flexible-link --set sim.t_final=20 --json
+    lipschitz-ctl run megatorque --mode lockstep --seconds 30 --bag bags/
+
+Bad input (an unknown scenario, a malformed override, a design whose
+sufficient condition fails, a missing bag) ends with one line on stderr and
+exit status 2; there is no traceback unless ``LIPSCHITZ_CTL_DEBUG=1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigError, LipschitzCtlError
+
+EXIT_USAGE = 2
+
+Handler = Callable[[argparse.Namespace], int]
+
+#: Modules that each add one subcommand through ``add_command(subparsers)``.
+EXTRA_COMMAND_MODULES = ("lipschitz_ctl.replay", "lipschitz_ctl.report", "lipschitz_ctl.bench")
+
+
+def _print_json(value: Any) -> None:
+    from .scenarios.base import dumps
+
+    sys.stdout.write(dumps(value) + "\n")
+
+
+def _scenario_config(args: argparse.Namespace) -> dict[str, Any]:
+    from .config import load_scenario_config
+    from .scenarios import get_scenario
+
+    scenario = get_scenario(args.scenario)
+    overrides = list(args.set or [])
+    for opt in scenario.options:
+        value = getattr(args, opt.key.replace(".", "_"), None)
+        if value is not None:
+            overrides.append(f"{opt.key}={value}")
+    return load_scenario_config(scenario.name, config_file=args.config, overrides=overrides)
+
+
+def _add_config_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario name (see `lipschitz-ctl list`)")
+    p.add_argument("--config", type=Path, help="YAML file replacing config/<scenario>.yaml")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override one configuration value (dotted key, YAML value); repeatable",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    # Scenario-specific flags (e.g. --case for example-5-1), accepted for all.
+    from .scenarios import all_scenarios
+
+    seen: set[str] = set()
+    for scenario in all_scenarios().values():
+        for opt in scenario.options:
+            if opt.flag in seen:
+                continue
+            seen.add(opt.flag)
+            p.add_argument(
+                opt.flag, dest=opt.key.replace(".", "_"), type=opt.type, help=f"{opt.help} ({scenario.name})"
+            )
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from .scenarios import all_scenarios
+
+    rows = [
+        {
+            "name": s.name,
+            "section": s.section,
+            "summary": s.summary,
+            "design": s.design is not None,
+            "simulate": s.simulate is not None,
+            "run": s.run is not None,
+        }
+        for s in all_scenarios().values()
+    ]
+    if args.json:
+        _print_json(rows)
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="lipschitz_ctl scenarios")
+    for col in ("name", "thesis", "summary", "design", "simulate", "run (ROS)"):
+        table.add_column(col)
+    for r in rows:
+        table.add_row(
+            r["name"],
+            r["section"],
+            r["summary"],
+            *("yes" if r[k] else "-" for k in ("design", "simulate", "run")),
+        )
+    Console().print(table)
+    return 0
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    from .scenarios import get_scenario
+
+    scenario = get_scenario(args.scenario)
+    if scenario.design is None:
+        raise ConfigError(f"scenario {scenario.name!r} has no design step; try `simulate`")
+    result = scenario.design(_scenario_config(args))
+    if args.json:
+        _print_json(result)
+    else:
+        from .reporting import print_design
+
+        print_design(scenario.name, result)
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .reporting import finish_result
+    from .scenarios import get_scenario
+
+    scenario = get_scenario(args.scenario)
+    if scenario.simulate is None:
+        raise ConfigError(f"scenario {scenario.name!r} has no offline simulation")
+    out = args.out or Path("out") / scenario.name
+    result = scenario.simulate(_scenario_config(args), out)
+    finish_result(scenario.name, result, out, as_json=args.json)
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .reporting import finish_result
+    from .scenarios import get_scenario
+
+    scenario = get_scenario(args.scenario)
+    if scenario.run is None:
+        raise ConfigError(f"scenario {scenario.name!r} has no ROS run; try `simulate`")
+    out = args.out or Path("out") / f"{scenario.name}-ros"
+    result = scenario.run(
+        _scenario_config(args), out, mode=args.mode, seconds=args.seconds, bag_dir=args.bag
+    )
+    finish_result(scenario.name, result, out, as_json=args.json)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lipschitz-ctl",
+        description="Adaptive output feedback control of nonlinear systems: design, simulate, run on ROS 2.",
+        epilog=(
+            "examples:\n"
+            "  lipschitz-ctl list\n"
+            "  lipschitz-ctl design flexible-link --json\n"
+            "  lipschitz-ctl simulate flexible-link --out out/fl --set sim.t_final=20\n"
+            "  lipschitz-ctl run megatorque --mode lockstep --seconds 30"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    fmt = argparse.RawDescriptionHelpFormatter
+
+    p = sub.add_parser("list", help="list the scenarios", formatter_class=fmt,
+                       epilog="example:\n  lipschitz-ctl list --json")
+    p.add_argument("--json", action="store_true", help="print as JSON")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("design", help="compute a scenario's gains and conditions", formatter_class=fmt,
+                       epilog="examples:\n  lipschitz-ctl design flexible-link --json\n"
+                       "  lipschitz-ctl design flexible-link --set observer.eta=0.2")
+    _add_config_args(p)
+    p.set_defaults(func=cmd_design)
+
+    p = sub.add_parser("simulate", help="run a scenario offline (figures + metrics)", formatter_class=fmt,
+                       epilog="examples:\n  lipschitz-ctl simulate flexible-link --out out/fl\n"
+                       "  lipschitz-ctl simulate example-5-1 --case 3 --json")
+    _add_config_args(p)
+    p.add_argument("--out", type=Path, help="output directory (default out/<scenario>)")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("run", help="run a scenario over ROS 2 nodes in-process", formatter_class=fmt,
+                       epilog="examples:\n  lipschitz-ctl run megatorque --mode lockstep --seconds 30\n"
+                       "  lipschitz-ctl run flexible-link --mode realtime --seconds 5 --json")
+    _add_config_args(p)
+    p.add_argument("--out", type=Path, help="output directory (default out/<scenario>-ros)")
+    p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep",
+                   help="lockstep (deterministic, plant owns /clock) or realtime (wall clock)")
+    p.add_argument("--seconds", type=float, default=None, help="simulated/run time [s]")
+    p.add_argument("--bag", type=Path, default=Path("bags"), help="directory for the MCAP bag")
+    p.set_defaults(func=cmd_run)
+
+    import importlib
+
+    for mod in EXTRA_COMMAND_MODULES:
+        try:
+            module = importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name != mod:
+                raise
+            continue
+        module.add_command(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``lipschitz-ctl``; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except LipschitzCtlError as exc:
+        if os.environ.get("LIPSCHITZ_CTL_DEBUG"):
+            raise
+        print(f"lipschitz-ctl: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("lipschitz-ctl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

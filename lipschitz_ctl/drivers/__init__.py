@@ -1,0 +1,1 @@
+"""lipschitz_ctl.drivers"""

@@ -1,0 +1,82 @@
+"""Printing results for people: tables of our numbers next to the thesis's."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .scenarios.base import Comparison, ScenarioResult, dumps, write_metrics
+
+
+def format_number(x: Any) -> str:
+    """Compact rendering of a number (or ``-`` for None)."""
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return str(x)
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    if isinstance(x, (float, np.floating)):
+        return f"{float(x):.6g}"
+    return str(x)
+
+
+def comparison_table(title: str, rows: Sequence[Comparison]) -> Any:
+    """A rich Table of ours vs thesis with relative errors."""
+    from rich.table import Table
+
+    table = Table(title=title)
+    for col in ("quantity", "ours", "thesis", "rel. error", "note"):
+        table.add_column(col)
+    for c in rows:
+        rel = c.rel_error
+        table.add_row(
+            c.quantity,
+            format_number(c.ours),
+            format_number(c.thesis),
+            "-" if rel is None else f"{rel:.2e}",
+            c.note,
+        )
+    return table
+
+
+def print_design(name: str, result: Mapping[str, Any]) -> None:
+    """Print a design result (matrices as aligned arrays)."""
+    from rich.console import Console
+
+    console = Console()
+    console.rule(f"design: {name}")
+    for key, value in result.items():
+        if isinstance(value, (list, np.ndarray)) and np.asarray(value, dtype=object).ndim == 2:
+            try:
+                arr = np.asarray(value, dtype=float)
+                console.print(f"[bold]{key}[/bold] =\n{np.array2string(arr, precision=6, suppress_small=True)}")
+                continue
+            except (TypeError, ValueError):
+                pass
+        console.print(f"[bold]{key}[/bold] = {value}")
+
+
+def finish_result(name: str, result: ScenarioResult, out: Path, *, as_json: bool) -> None:
+    """Write metrics.json into ``out`` and print either JSON or a readable summary."""
+    path = write_metrics(result, out)
+    if as_json:
+        sys.stdout.write(dumps(result.metrics) + "\n")
+        return
+    from rich.console import Console
+
+    console = Console()
+    if result.comparison:
+        console.print(comparison_table(f"{name}: ours vs thesis", result.comparison))
+    for note in result.notes:
+        console.print(f"note: {note}")
+    for fig in result.figures:
+        console.print(f"figure: {fig}")
+    for key, art in result.artifacts.items():
+        if key != "metrics":
+            console.print(f"{key}: {art}")
+    console.print(f"metrics: {path}")

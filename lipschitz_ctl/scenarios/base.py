@@ -1,0 +1,154 @@
+"""What a scenario is: one thesis example as configuration + design + simulation.
+
+A scenario module in this package exports ``SCENARIOS: list[Scenario]``; the
+registry (:mod:`lipschitz_ctl.scenarios`) discovers them, so adding an example
+never means editing a central list.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One printed thesis number next to ours."""
+
+    quantity: str
+    ours: float | None
+    thesis: float | None
+    note: str = ""
+
+    @property
+    def rel_error(self) -> float | None:
+        """``|ours - thesis| / |thesis|`` (``None`` if either is missing or thesis is 0)."""
+        if self.ours is None or self.thesis is None or self.thesis == 0:
+            return None
+        return abs(self.ours - self.thesis) / abs(self.thesis)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "quantity": self.quantity,
+            "ours": self.ours,
+            "thesis": self.thesis,
+            "rel_error": self.rel_error,
+            "note": self.note,
+        }
+
+
+@dataclass
+class ScenarioResult:
+    """What a simulation or ROS run produced."""
+
+    metrics: dict[str, Any]
+    comparison: list[Comparison] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+    artifacts: dict[str, Path] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class CliOption:
+    """A scenario-specific CLI flag that sets one configuration key.
+
+    ``CliOption("--case", "case", int, "parameter set of Table 5.1 (1-5)")``
+    makes ``simulate example-5-1 --case 3`` equal to ``--set case=3``.
+    """
+
+    flag: str
+    key: str
+    type: Callable[[str], Any]
+    help: str
+
+
+DesignFn = Callable[[Mapping[str, Any]], dict[str, Any]]
+SimulateFn = Callable[[Mapping[str, Any], Path], ScenarioResult]
+RunFn = Callable[..., ScenarioResult]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A runnable thesis example.
+
+    Attributes
+    ----------
+    name
+        CLI name, also the config file stem (``config/<name>.yaml``).
+    summary
+        One line for ``lipschitz-ctl list``.
+    section
+        Where it is in the thesis, e.g. ``"Example 2.1 (Sec. 2.6)"``.
+    design
+        ``design(cfg) -> dict`` of JSON-able design values, or ``None``.
+    simulate
+        ``simulate(cfg, out_dir) -> ScenarioResult`` (offline), or ``None``.
+    run
+        ``run(cfg, out_dir, *, mode, seconds, bag_dir) -> ScenarioResult`` over ROS, or ``None``.
+    options
+        Extra CLI flags mapping to configuration keys.
+    """
+
+    name: str
+    summary: str
+    section: str
+    design: DesignFn | None = None
+    simulate: SimulateFn | None = None
+    run: RunFn | None = None
+    options: Sequence[CliOption] = ()
+
+
+def to_jsonable(value: Any) -> Any:
+    """Convert numpy arrays/scalars, paths and dataclass-like values to JSON types.
+
+    Non-finite floats become ``None`` (JSON has no NaN).
+    """
+    if isinstance(value, Mapping):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer, int)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        x = float(value)
+        return x if math.isfinite(x) else None
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, Comparison):
+        return to_jsonable(value.as_dict())
+    return value
+
+
+def dumps(value: Any) -> str:
+    """JSON text of ``value`` (via :func:`to_jsonable`)."""
+    return json.dumps(to_jsonable(value), indent=2)
+
+
+def write_metrics(result: ScenarioResult, out_dir: Path, name: str = "metrics.json") -> Path:
+    """Write ``result.metrics`` (plus the comparison table) as JSON into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / name
+    payload = dict(result.metrics)
+    path.write_text(dumps(payload) + "\n")
+    (out_dir / "comparison.json").write_text(dumps([c.as_dict() for c in result.comparison]) + "\n")
+    result.artifacts.setdefault("metrics", path)
+    return path
+
+
+def require_keys(cfg: Mapping[str, Any], keys: Sequence[str], where: str) -> None:
+    """Raise :class:`ConfigError` listing every missing key of ``cfg``."""
+    missing = [k for k in keys if k not in cfg]
+    if missing:
+        raise ConfigError(f"{where}: missing keys {missing}")

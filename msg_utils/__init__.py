@@ -1,0 +1,1 @@
+"""Message <-> numpy conversion, Float64MultiArray layouts, QoS profiles, MCAP bags."""
