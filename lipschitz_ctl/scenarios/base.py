@@ -152,3 +152,25 @@ def require_keys(cfg: Mapping[str, Any], keys: Sequence[str], where: str) -> Non
     missing = [k for k in keys if k not in cfg]
     if missing:
         raise ConfigError(f"{where}: missing keys {missing}")
+
+
+def ros_run(name: str) -> RunFn:
+    """A ``Scenario.run`` that runs scenario ``name`` over ROS through the in-process harness.
+
+    The harness (``lipschitz_ctl.harness.run_scenario``) is imported lazily so
+    that listing scenarios or running offline never imports rclpy.
+    """
+
+    def _run(
+        cfg: Mapping[str, Any],
+        out_dir: Path,
+        *,
+        mode: str = "lockstep",
+        seconds: float | None = None,
+        bag_dir: Path | None = None,
+    ) -> ScenarioResult:
+        from ..harness import run_scenario
+
+        return run_scenario(name, cfg, out_dir, mode=mode, seconds=seconds, bag_dir=bag_dir)
+
+    return _run
