@@ -101,12 +101,8 @@ def cmd_list(args: argparse.Namespace) -> int:
     for col in ("name", "thesis", "summary", "design", "simulate", "run (ROS)"):
         table.add_column(col)
     for r in rows:
-        table.add_row(
-            r["name"],
-            r["section"],
-            r["summary"],
-            *("yes" if r[k] else "-" for k in ("design", "simulate", "run")),
-        )
+        flags = ["yes" if r[k] else "-" for k in ("design", "simulate", "run")]
+        table.add_row(str(r["name"]), str(r["section"]), str(r["summary"]), *flags)
     Console().print(table)
     return 0
 
