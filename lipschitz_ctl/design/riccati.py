@@ -10,14 +10,15 @@ CARE ``AᵀX + XA − XBR⁻¹BᵀX + Q = 0`` is the case ``R ← −BR⁻¹Bᵀ
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
-from ..errors import NumericalError
-from ..validation import as_square, symmetrize
+from ..errors import NumericalError, ValidationError
+from ..validation import as_square, as_symmetric, symmetrize
 
 FloatArray = NDArray[np.float64]
 
@@ -86,3 +87,134 @@ def solve_lyapunov(A: FloatArray, Q: FloatArray) -> FloatArray:
 
 
 Solution = Literal["stabilizing", "antistabilizing"]
+
+
+@dataclass(frozen=True)
+class AreSolution:
+    """A solution of the ARE (2.4) with its diagnostics.
+
+    Attributes
+    ----------
+    P
+        The symmetric solution.
+    solution
+        ``"stabilizing"`` (A + RP Hurwitz) or ``"antistabilizing"`` (A + RP anti-Hurwitz).
+    residual
+        Relative residual (see :func:`are_residual`).
+    closed_loop_eigenvalues
+        Eigenvalues of A + RP.
+    axis_distance
+        min |Re λ(H)| relative to ||H||_2: how hyperbolic the Hamiltonian (2.5) is.
+    subspace_condition
+        Condition number of X₁ in P = X₂X₁⁻¹.
+    """
+
+    P: FloatArray
+    solution: str
+    residual: float
+    closed_loop_eigenvalues: NDArray[np.complex128]
+    axis_distance: float
+    subspace_condition: float
+
+
+def solve_are_details(
+    A: object,
+    R: object,
+    Q: object,
+    *,
+    solution: Solution = "stabilizing",
+    hyperbolic_rtol: float = 1e-9,
+    max_condition: float = 1e12,
+    max_residual: float = 1e-8,
+) -> AreSolution:
+    """Solve AᵀP + PA + PRP + Q = 0 (2.4) through its Hamiltonian (2.5).
+
+    ``H = [[A, R], [−Q, −Aᵀ]]``; an n-dimensional invariant subspace
+    span[X₁; X₂] for the n eigenvalues in the open left (``"stabilizing"``) or
+    right (``"antistabilizing"``) half plane gives P = X₂X₁⁻¹ with
+    A + RP = X₁ΛX₁⁻¹. The subspace comes from an ordered real Schur form
+    (:func:`scipy.linalg.schur` with ``sort="lhp"``/``"rhp"``).
+
+    R and Q may be any symmetric matrices; the standard control CARE
+    AᵀX + XA − XBR₀⁻¹BᵀX + Q = 0 is ``R = −BR₀⁻¹Bᵀ`` here. With R ≥ 0,
+    Q > 0 and A Hurwitz (Lemma 2.1's setting) *both* solutions are positive
+    definite, so Lemma 2.1's "unique" does not hold and the caller chooses:
+    Chapter 2 prints the anti-stabilizing one, Chapter 3 the stabilizing one.
+
+    Parameters
+    ----------
+    A, R, Q
+        n×n real matrices, R and Q symmetric.
+    solution
+        Which solution.
+    hyperbolic_rtol
+        An eigenvalue of H with ``|Re λ| <= hyperbolic_rtol·||H||₂`` counts as
+        on the imaginary axis.
+    max_condition
+        Largest acceptable condition number of X₁.
+    max_residual
+        Largest acceptable relative residual.
+
+    Returns
+    -------
+    AreSolution
+
+    Raises
+    ------
+    ValidationError
+        Shapes, asymmetric R or Q, NaN/Inf, unknown ``solution``.
+    NumericalError
+        H not hyperbolic (the message gives the eigenvalue closest to the
+        axis), X₁ singular or ill-conditioned, or residual too large.
+    """
+    Am = as_square("A", A)
+    n = Am.shape[0]
+    Rm = as_symmetric("R", R, n=n)
+    Qm = as_symmetric("Q", Q, n=n)
+    if solution not in ("stabilizing", "antistabilizing"):
+        raise ValidationError(f"solution must be 'stabilizing' or 'antistabilizing', got {solution!r}")
+    H = hamiltonian(Am, Rm, Qm)
+    normH = float(np.linalg.norm(H, 2))
+    eig = np.linalg.eigvals(H)
+    k = int(np.argmin(np.abs(eig.real)))
+    dist = float(abs(eig[k].real)) / max(normH, 1.0)
+    if dist <= hyperbolic_rtol:
+        raise NumericalError(
+            f"Hamiltonian (2.5) is not hyperbolic: eigenvalue {complex(eig[k]):.6g} has |Re λ|/||H|| = "
+            f"{dist:.3g} <= {hyperbolic_rtol:.1g}; the ARE has no {solution} solution"
+        )
+    _T, Z, sdim = sla.schur(H, output="real", sort="lhp" if solution == "stabilizing" else "rhp")
+    if sdim != n:
+        raise NumericalError(
+            f"Hamiltonian (2.5) has {sdim} eigenvalues in the {'left' if solution == 'stabilizing' else 'right'} "
+            f"half plane, expected n = {n} (H is not Hamiltonian-symmetric: check that R and Q are symmetric)"
+        )
+    X1, X2 = Z[:n, :n], Z[n:, :n]
+    cond = float(np.linalg.cond(X1))
+    if not np.isfinite(cond) or cond > max_condition:
+        raise NumericalError(
+            f"ARE (2.4): the {solution} invariant subspace is ill-conditioned (cond(X1) = {cond:.3g} > "
+            f"{max_condition:.1g}); no {solution} solution to working precision"
+        )
+    P = np.linalg.solve(X1.T, X2.T).T
+    P = symmetrize(P)
+    res = are_residual(Am, Rm, Qm, P)
+    if res > max_residual:
+        raise NumericalError(f"ARE (2.4) solution inaccurate: relative residual {res:.3g} > {max_residual:.1g}")
+    return AreSolution(
+        P=P,
+        solution=solution,
+        residual=res,
+        closed_loop_eigenvalues=np.linalg.eigvals(Am + Rm @ P),
+        axis_distance=dist,
+        subspace_condition=cond,
+    )
+
+
+def solve_are(A: object, R: object, Q: object, *, solution: Solution = "stabilizing") -> FloatArray:
+    """Solve AᵀP + PA + PRP + Q = 0 (2.4); see :func:`solve_are_details`.
+
+    Returns the symmetric solution P with A + RP Hurwitz (``"stabilizing"``)
+    or anti-Hurwitz (``"antistabilizing"``).
+    """
+    return solve_are_details(A, R, Q, solution=solution).P
