@@ -205,7 +205,7 @@ def solve_are_details(
         P=P,
         solution=solution,
         residual=res,
-        closed_loop_eigenvalues=np.linalg.eigvals(Am + Rm @ P),
+        closed_loop_eigenvalues=np.asarray(np.linalg.eigvals(Am + Rm @ P), dtype=complex),
         axis_distance=dist,
         subspace_condition=cond,
     )
