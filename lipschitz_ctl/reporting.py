@@ -12,6 +12,15 @@ import numpy as np
 from .scenarios.base import Comparison, ScenarioResult, dumps, write_metrics
 
 
+def wide_console() -> Any:
+    """A rich Console at least 120 columns wide (tables stay readable in logs and pipes)."""
+    import shutil
+
+    from rich.console import Console
+
+    return Console(width=max(120, shutil.get_terminal_size((120, 24)).columns))
+
+
 def format_number(x: Any) -> str:
     """Compact rendering of a number (or ``-`` for None)."""
     if x is None:
@@ -46,9 +55,7 @@ def comparison_table(title: str, rows: Sequence[Comparison]) -> Any:
 
 def print_design(name: str, result: Mapping[str, Any]) -> None:
     """Print a design result (matrices as aligned arrays)."""
-    from rich.console import Console
-
-    console = Console()
+    console = wide_console()
     console.rule(f"design: {name}")
     for key, value in result.items():
         if isinstance(value, (list, np.ndarray)) and np.asarray(value, dtype=object).ndim == 2:
@@ -67,9 +74,7 @@ def finish_result(name: str, result: ScenarioResult, out: Path, *, as_json: bool
     if as_json:
         sys.stdout.write(dumps(result.metrics) + "\n")
         return
-    from rich.console import Console
-
-    console = Console()
+    console = wide_console()
     if result.comparison:
         console.print(comparison_table(f"{name}: ours vs thesis", result.comparison))
     for note in result.notes:
