@@ -1,0 +1,184 @@
+"""Smooth projection onto a box of parameters (5.90)-(5.92) and the projected gradient law (5.93).
+
+The set Pi = {theta : |theta_i - rho_i| < sigma_i} (5.90) is approached from
+inside by the convex function (5.91)
+
+    P(theta) = (2 / eps) [ sum_i |(theta_i - rho_i) / sigma_i|^q - 1 + eps ],
+
+negative deep inside, 0 on {sum = 1 - eps} and 1 on {sum = 1 - eps / 2};
+the projection (5.92) removes the outward normal component of the update
+gradually, by the factor P, between those two surfaces, so the continuous-time
+law keeps theta in {P <= 1}, which lies strictly inside the box.
+
+Discrete time: the laws here are integrated by explicit Euler at the control
+period. A finite step can overshoot {P <= 1} slightly, and (5.93) as printed
+multiplies the projected vector by Gamma_1, which for a non-scalar Gamma_1 can
+re-introduce an outward component. :meth:`SmoothProjection.retract` therefore
+scales theta - rho back onto {P = 1} whenever a step ends outside it (a radial
+retraction towards rho, a no-op in the continuous-time limit); the number of
+such corrections is counted so runs can report it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import AssumptionError, ValidationError
+from ..validation import as_vector, finite_scalar
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["SmoothProjection"]
+
+
+class SmoothProjection:
+    """The smooth projection Proj(theta, y) of (5.92) for the box (5.90).
+
+    Parameters
+    ----------
+    rho
+        Box centres rho_i.
+    sigma
+        Box half-widths sigma_i (> 0).
+    q
+        Exponent of (5.91), q >= 2.
+    eps
+        Width parameter of (5.91), 0 < eps < 1.
+
+    Raises
+    ------
+    ValidationError
+        If sigma_i <= 0, q < 2, eps not in (0, 1) or the shapes differ.
+    """
+
+    def __init__(self, rho: Any, sigma: Any, *, q: float = 8.0, eps: float = 0.1) -> None:
+        r = as_vector("rho", rho)
+        s = as_vector("sigma", sigma, size=r.size)
+        bad = np.flatnonzero(s <= 0)
+        if bad.size:
+            raise ValidationError(
+                f"(5.90) needs sigma_i > 0: sigma[{int(bad[0])}] = {float(s[bad[0]])} (all bad: {bad.tolist()})"
+            )
+        qv = finite_scalar("q", q)
+        if qv < 2:
+            raise ValidationError(f"(5.91) needs q >= 2, got q = {qv}")
+        ev = finite_scalar("eps", eps)
+        if not 0.0 < ev < 1.0:
+            raise ValidationError(f"(5.91) needs 0 < eps < 1, got eps = {ev}")
+        self.rho = r
+        self.sigma = s
+        self.q = qv
+        self.eps = ev
+        self.n = r.size
+        self.retractions = 0
+
+    @classmethod
+    def from_bounds(cls, lower: Sequence[float], upper: Sequence[float], *, q: float = 8.0, eps: float = 0.1
+                    ) -> SmoothProjection:
+        """Box [lower_i, upper_i]: rho = (lower + upper) / 2, sigma = (upper - lower) / 2.
+
+        Raises
+        ------
+        ValidationError
+            If some upper_i <= lower_i (sigma_i <= 0).
+        """
+        lo = as_vector("lower", lower)
+        hi = as_vector("upper", upper, size=lo.size)
+        bad = np.flatnonzero(hi <= lo)
+        if bad.size:
+            i = int(bad[0])
+            raise ValidationError(
+                f"(5.90) needs sigma_i > 0, i.e. upper > lower: entry {i} has lower {lo[i]} >= upper {hi[i]}"
+            )
+        return cls(0.5 * (lo + hi), 0.5 * (hi - lo), q=q, eps=eps)
+
+    # ----------------------------------------------------------------- (5.91)
+    def _ratio_sum(self, theta: FloatArray) -> float:
+        return float(np.sum(np.abs((theta - self.rho) / self.sigma) ** self.q))
+
+    def value(self, theta: FloatArray) -> float:
+        """P(theta) of (5.91)."""
+        return (2.0 / self.eps) * (self._ratio_sum(theta) - 1.0 + self.eps)
+
+    def gradient(self, theta: FloatArray) -> FloatArray:
+        """nabla P(theta) of (5.92) (column vector as a 1-D array)."""
+        z = (theta - self.rho) / self.sigma
+        return (2.0 / self.eps) * self.q * np.sign(z) * np.abs(z) ** (self.q - 1.0) / self.sigma
+
+    def in_box(self, theta: FloatArray) -> bool:
+        """Whether |theta_i - rho_i| < sigma_i for all i (5.90)."""
+        return bool(np.all(np.abs(theta - self.rho) < self.sigma))
+
+    def check_initial(self, theta0: Any) -> FloatArray:
+        """Validate an initial estimate: finite, right size and inside {P <= 1} (hence inside the box).
+
+        Raises
+        ------
+        AssumptionError
+            ``"(5.90)"`` if theta0 lies outside the box, ``"(5.91)"`` if it is in
+            the box but outside {P(theta) <= 1} where the projection keeps it.
+        """
+        th = as_vector("initial estimate", theta0, size=self.n)
+        outside = np.flatnonzero(np.abs(th - self.rho) >= self.sigma)
+        if outside.size:
+            i = int(outside[0])
+            raise AssumptionError(
+                "(5.90)",
+                f"initial estimate entry {i} = {th[i]} is outside the box "
+                f"[{self.rho[i] - self.sigma[i]}, {self.rho[i] + self.sigma[i]}]",
+                index=i,
+                value=float(th[i]),
+            )
+        pv = self.value(th)
+        if pv > 1.0:
+            raise AssumptionError(
+                "(5.91)",
+                f"initial estimate has P(theta0) = {pv:.4g} > 1: outside the set the projection keeps invariant "
+                f"(sum |(theta-rho)/sigma|^q = {self._ratio_sum(th):.4g} > 1 - eps/2 = {1 - self.eps / 2})",
+                P=pv,
+            )
+        return th
+
+    # ----------------------------------------------------------------- (5.92)
+    def project(self, theta: FloatArray, y: FloatArray) -> FloatArray:
+        """Proj(theta, y) of (5.92).
+
+        ``y`` unchanged where P < 0, or P >= 0 and y points inwards (nabla P^T y <= 0);
+        otherwise ``y - P nabla nabla^T y / ||nabla||^2``.
+        """
+        z = (theta - self.rho) / self.sigma
+        az = np.abs(z)
+        azq1 = az ** (self.q - 1.0)
+        pv = (2.0 / self.eps) * (float(azq1 @ az) - 1.0 + self.eps)
+        if pv < 0.0:
+            return y
+        g = (2.0 / self.eps) * self.q * np.sign(z) * azq1 / self.sigma
+        gy = float(g @ y)
+        if gy <= 0.0:
+            return y
+        return y - (pv * gy / float(g @ g)) * g
+
+    def retract(self, theta: FloatArray) -> FloatArray:
+        """Pull ``theta`` radially towards rho onto {P = 1} if a discrete step left {P <= 1}.
+
+        Sum |z_i|^q is homogeneous of degree q in z = (theta - rho) / sigma, so the
+        scale factor is ((1 - eps/2) / sum)^(1/q). Counts each correction in
+        :attr:`retractions`.
+        """
+        s = self._ratio_sum(theta)
+        target = 1.0 - 0.5 * self.eps
+        if s <= target:
+            return theta
+        self.retractions += 1
+        return self.rho + (theta - self.rho) * (target / s) ** (1.0 / self.q)
+
+    def step(self, theta: FloatArray, gamma: FloatArray, y: FloatArray, dt: float) -> FloatArray:
+        """One explicit-Euler step of theta_dot = Gamma_1 Proj(theta, y) (5.93), then :meth:`retract`.
+
+        ``gamma`` holds the diagonal of Gamma_1.
+        """
+        return self.retract(theta + dt * gamma * self.project(theta, y))
