@@ -27,8 +27,9 @@ lipschitz_check:            # numerical check of the claimed γ' on a box (A2.1,
   samples: 400
 sim:
   t_final: 10.0
-  dt: 0.001                 # sample period: u and y held over [t_k, t_k + dt) (ZOH)
-  plant_substeps: 2         # RK4 substeps of the plant per sample
+  dt: 0.001                 # output/logging period
+  plant_substeps: 2         # RK4 substeps per period
+  sampled: false            # false: continuous-time loop (thesis); true: ZOH loop as run by the ROS nodes
   x0: [1.0, 1.0, 1.0, 1.0]
   xhat0: [0.0, 0.0, 0.0, 0.0]
   settle_fraction: 0.01

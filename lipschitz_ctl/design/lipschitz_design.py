@@ -38,14 +38,18 @@ FloatArray = NDArray[np.float64]
 # ----------------------------------------------------------------------------- checks
 
 
-def check_hurwitz(name: str, A: FloatArray, *, what: str = "A2.4 (A Hurwitz)") -> None:
-    """Raise :class:`AssumptionError` naming ``what`` unless ``A`` is Hurwitz."""
+def check_hurwitz(name: str, A: FloatArray, *, what: str = "A2.4 (A Hurwitz)", rtol: float = 1e-9) -> None:
+    """Raise :class:`AssumptionError` naming ``what`` unless ``A`` is Hurwitz.
+
+    An eigenvalue with real part above ``-rtol·max(1, ||A||₂)`` counts as not
+    stable (a rigid-body mode computed as −1e-16 is still a zero eigenvalue).
+    """
     a = spectral_abscissa(A)
-    if a >= 0:
+    if a >= -rtol * max(1.0, float(np.linalg.norm(A, 2))):
         raise AssumptionError(
             what,
-            f"{name} has an eigenvalue with real part {a:.6g} >= 0; use a preliminary "
-            "pole placement (Sec. 2.5: pass poles=...) to make it Hurwitz",
+            f"{name} has an eigenvalue with real part {a:.3g} (not < 0 within {rtol:.0e}·||{name}||); "
+            "use a preliminary pole placement (Sec. 2.5: pass poles=...) to make it Hurwitz",
             spectral_abscissa=a,
         )
 
@@ -323,11 +327,10 @@ def observer_procedure(
     Am = as_square("A", A)
     n = Am.shape[0]
     Cm = as_matrix("C", C, cols=n)
-    if (poles is None) == (L1 is None):
-        if poles is None and spectral_abscissa(Am) < 0:
-            L1m = np.zeros((n, Cm.shape[0]))
-        else:
-            raise ValidationError("give exactly one of poles= or L1= for the preliminary observer gain")
+    if poles is not None and L1 is not None:
+        raise ValidationError("give at most one of poles= or L1= for the preliminary observer gain")
+    if poles is None and L1 is None:
+        L1m = np.zeros((n, Cm.shape[0]))  # no pre-feedback: A itself must be Hurwitz (A2.4, checked below)
     elif L1 is not None:
         L1m = as_matrix("L1", L1, rows=n, cols=Cm.shape[0])
     else:
@@ -365,11 +368,10 @@ def controller_procedure(
     Am = as_square("A", A)
     n = Am.shape[0]
     Bm = as_matrix("B", B, rows=n)
-    if (poles is None) == (K1 is None):
-        if poles is None and spectral_abscissa(Am) < 0:
-            K1m = np.zeros((Bm.shape[1], n))
-        else:
-            raise ValidationError("give exactly one of poles= or K1= for the preliminary control gain")
+    if poles is not None and K1 is not None:
+        raise ValidationError("give at most one of poles= or K1= for the preliminary control gain")
+    if poles is None and K1 is None:
+        K1m = np.zeros((Bm.shape[1], n))  # no pre-feedback: A itself must be Hurwitz (A2.4, checked below)
     elif K1 is not None:
         K1m = as_matrix("K1", K1, rows=Bm.shape[1], cols=n)
     else:

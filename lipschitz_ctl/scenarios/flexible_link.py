@@ -1,9 +1,11 @@
 """Example 2.1 (Sec. 2.6): flexible-link robot — design and the two simulations.
 
-Simulation (sampled data, the same loop the ROS nodes run): at t_k = k·dt the
-controller reads y_k = Cx(t_k), applies u_k (0, or −K x̂_k), the observer (2.50)
-advances x̂ over [t_k, t_k + dt) with y_k, u_k held, and the plant (2.59) is
-integrated over the same interval with ``plant_substeps`` RK4 steps.
+The offline simulation is the thesis's continuous-time loop (plant (2.59) and
+observer (2.50) integrated together). ``sim.sampled: true`` runs instead the
+sampled-data loop the ROS nodes run: at t_k = k·dt the controller reads
+y_k = Cx(t_k), applies u_k (0, or −K x̂_k), the observer advances x̂ over
+[t_k, t_k + dt) with y_k, u_k held, and the plant is integrated over the same
+interval with ``plant_substeps`` RK4 steps.
 """
 
 from __future__ import annotations
@@ -160,25 +162,51 @@ def simulate_loop(
     dt: float,
     plant_substeps: int,
     closed_loop: bool,
+    sampled: bool = False,
 ) -> Trajectory:
-    """Run the sampled-data loop described in the module docstring."""
+    """Simulate plant (2.59) with observer (2.50) and u = −Kx̂ (2.37) or u = 0.
+
+    ``sampled=False`` (the thesis's continuous-time setting): plant and
+    observer are integrated together, RK4 on [x; x̂] with step dt/substeps,
+    u = −Kx̂(t) continuous. ``sampled=True``: the loop the ROS nodes run —
+    y and u held over each sample period (zero-order hold), which leaves an
+    O(dt) floor on the estimation error while the plant keeps moving.
+    """
     steps = round(t_final / dt)
     n = model.n
+    nu = model.B.shape[1]
     xs = np.empty((steps + 1, n))
     xh = np.empty((steps + 1, n))
-    us = np.empty((steps + 1, model.B.shape[1]))
+    us = np.empty((steps + 1, nu))
     x = x0.astype(float).copy()
     h = dt / plant_substeps
+    obs = controller.observer
+    K = controller.K if closed_loop else np.zeros((nu, n))
+
+    def joint(tt: float, z: FloatArray) -> FloatArray:
+        xx, ee = z[:n], z[n:]
+        uu = -K @ ee
+        return np.concatenate([model.rhs(tt, xx, uu), obs.rhs(tt, ee, model.output(xx), uu)])
+
     for k in range(steps + 1):
         t = k * dt
         xs[k] = x
-        xh[k] = controller.x_hat
+        xh[k] = obs.x_hat
+        if not sampled:
+            us[k] = -K @ obs.x_hat
+            if k == steps:
+                break
+            z = np.concatenate([x, obs.x_hat])
+            for j in range(plant_substeps):
+                z = rk4_step(joint, t + j * h, z, h)
+            x, obs.x_hat = z[:n], z[n:].copy()
+            continue
         y = model.output(x)
         if closed_loop:
             u = controller.step(t, dt, y)
         else:
-            u = np.zeros(model.B.shape[1])
-            controller.observer.step(t, dt, y, u)
+            u = np.zeros(nu)
+            obs.step(t, dt, y, u)
         us[k] = u
         if k == steps:
             break
@@ -262,6 +290,7 @@ def simulate(cfg: Mapping[str, Any], out: Path) -> ScenarioResult:
             dt=float(sc["dt"]),
             plant_substeps=int(sc["plant_substeps"]),
             closed_loop=closed,
+            sampled=bool(sc.get("sampled", False)),
         )
         for name, closed in (("observer_only", False), ("output_feedback", True))
     }
