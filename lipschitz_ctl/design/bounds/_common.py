@@ -24,7 +24,7 @@ MatrixFunction = Callable[[float], Any]
 """A time-varying coefficient ``t -> M(t)`` (an n×n array)."""
 
 PSD_RTOL = 1e-10
-"""Default relative tolerance of the Hermitian / semi-definiteness checks (relative to ‖M‖₂)."""
+"""Default relative tolerance of the Hermitian (relative to ‖M‖_F) and semi-definiteness (‖M‖₂) checks."""
 
 
 @dataclass(frozen=True)
@@ -59,9 +59,13 @@ def as_square_any(name: str, value: Any, *, n: int | None = None) -> Array:
     return as_square(name, value, n=n)
 
 
+def _adjoint(M: Array) -> Array:
+    return M.T.conj() if np.iscomplexobj(M) else M.T
+
+
 def hermitian_part(M: Array) -> Array:
     """``(M + Mᴴ) / 2``."""
-    return 0.5 * (M + M.conj().T)
+    return 0.5 * (M + _adjoint(M))
 
 
 def mu_min(M: Array) -> float:
@@ -80,42 +84,45 @@ def mu_pair(M: Array) -> tuple[float, float]:
     return float(w[0]), float(w[-1])
 
 
-def require_hermitian(name: str, M: Array, condition: str, *, rtol: float = PSD_RTOL) -> Array:
-    """Return the Hermitian part of ``M`` after checking ``‖M − Mᴴ‖₂ <= rtol·‖M‖₂``.
+def require_hermitian(name: str, M: Array, condition: str, *, rtol: float = PSD_RTOL, where: str = "") -> Array:
+    """Return the Hermitian part of ``M`` after checking ``‖M − Mᴴ‖_F <= rtol·‖M‖_F``.
 
     Raises
     ------
     AssumptionError
         Naming ``condition`` and the asymmetry found.
     """
-    scale = float(np.linalg.norm(M, 2))
-    asym = float(np.linalg.norm(M - M.conj().T, 2))
+    Mh = _adjoint(M)
+    scale = float(np.linalg.norm(M))
+    asym = float(np.linalg.norm(M - Mh))
     if asym > rtol * scale:
         raise AssumptionError(
             condition,
-            f"{name} must be symmetric (Hermitian): ‖{name} − {name}ᴴ‖₂ = {asym:.3g} > {rtol:.1g}·‖{name}‖₂ = "
+            f"{where}{name} must be symmetric (Hermitian): ‖{name} − {name}ᴴ‖_F = {asym:.3g} > {rtol:.1g}·‖{name}‖_F = "
             f"{rtol * scale:.3g}",
             asymmetry=asym,
             norm=scale,
         )
-    return hermitian_part(M)
+    return 0.5 * (M + Mh)
 
 
-def require_psd(name: str, M: Array, condition: str, *, rtol: float = PSD_RTOL) -> Array:
+def require_psd(name: str, M: Array, condition: str, *, rtol: float = PSD_RTOL, where: str = "") -> Array:
     """Return ``M`` (Hermitian part) after checking ``M = Mᴴ ≥ 0`` up to ``rtol·‖M‖₂``.
+
+    ``where`` (e.g. ``"at t = 1.5: "``) is put in front of the message.
 
     Raises
     ------
     AssumptionError
         Naming ``condition`` and the most negative eigenvalue.
     """
-    H = require_hermitian(name, M, condition, rtol=rtol)
+    H = require_hermitian(name, M, condition, rtol=rtol, where=where)
     w = np.linalg.eigvalsh(H)
-    scale = float(np.max(np.abs(w)))
-    if w[0] < -rtol * scale:
+    lo, hi = float(w[0]), float(w[-1])
+    if lo < -rtol * max(-lo, hi):
         raise AssumptionError(
             condition,
-            f"{name} must be positive semi-definite: λ_min({name}) = {w[0]:.6g} < 0 (λ_max = {w[-1]:.6g})",
+            f"{where}{name} must be positive semi-definite: λ_min({name}) = {w[0]:.6g} < 0 (λ_max = {w[-1]:.6g})",
             lambda_min=float(w[0]),
             lambda_max=float(w[-1]),
         )
@@ -158,8 +165,17 @@ def coefficient(
         M0 = as_square_any(f"{name}({t0:.6g})", value(t0), n=n)
         size = M0.shape[0]
 
+        dtype = M0.dtype
+
         def f(t: float) -> Array:
-            return as_square_any(f"{name}({t:.6g})", value(t), n=size)
+            M = np.asarray(value(t))
+            if M.shape != (size, size):
+                raise ValidationError(f"{name}({t:.6g}) must be {size}x{size}, got shape {M.shape}")
+            if not np.all(np.isfinite(M)):
+                raise ValidationError(f"{name}({t:.6g}) holds non-finite entries (NaN or Inf)")
+            if M.dtype != dtype and not np.iscomplexobj(M):
+                M = M.astype(dtype)
+            return M
 
         return f, size, False
     M = as_square_any(name, value, n=n)

@@ -248,10 +248,7 @@ def lde_trace_bounds(
     condition_q = "Theorem 6.5 (Q(t) = Q(t)ᴴ ≥ 0)"
 
     def trace_q(s: float) -> float:
-        try:
-            Qs = require_psd("Q", fQ(s), condition_q, rtol=psd_rtol)
-        except AssumptionError as exc:
-            raise AssumptionError(condition_q, f"at t = {s:.6g}: {exc}", t=s, **exc.values) from None
+        Qs = require_psd("Q(t)", fQ(s), condition_q, rtol=psd_rtol, where=f"at t = {s:.6g}: ")
         return float(np.trace(Qs).real)
 
     trQ0 = trace_q(start)
