@@ -289,7 +289,8 @@ def test_theorem_6_5_bad_input() -> None:
     def Q_bad(t: float) -> Matrix:
         return np.diag([1.0, np.cos(t)])  # indefinite once t > π/2
 
-    with pytest.raises(AssumptionError, match=r"Theorem 6\.5 \(Q\(t\) = Q\(t\)ᴴ ≥ 0\).*at t = (1\.5[7-9]|1\.[6-9]|2\.|3).*λ_min\(Q\(t\)\) = -"):
+    after_half_pi = r"at t = (1\.5[7-9]|1\.[6-9]|2\.|3).*λ_min\(Q\(t\)\) = -"
+    with pytest.raises(AssumptionError, match=r"Theorem 6\.5 \(Q\(t\) = Q\(t\)ᴴ ≥ 0\).*" + after_half_pi):
         lde_trace_bounds(-np.eye(2), Q_bad, np.eye(2), [0.0, 3.0])
     with pytest.raises(AssumptionError, match=r"Theorem 6\.5 \(P₀ = P₀ᴴ ≥ 0\).*λ_min\(P0\) = -1"):
         lde_trace_bounds(-np.eye(2), np.eye(2), np.diag([1.0, -1.0]), [0.0, 1.0])
