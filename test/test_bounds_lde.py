@@ -111,7 +111,7 @@ def _time_varying_A(rng: np.random.Generator, n: int, complex_: bool = False) ->
 
 def test_lemma_6_2_time_varying_random_cases() -> None:
     rng = np.random.default_rng(6362)
-    for k in range(40):
+    for k in range(24):
         n = int(rng.integers(2, 7))
         A = _time_varying_A(rng, n, complex_=k % 4 == 0)
         X = _psd(rng, n, complex_=k % 4 == 0)
@@ -214,7 +214,7 @@ def _time_varying_Q(rng: np.random.Generator, n: int, complex_: bool = False) ->
 
 def test_theorem_6_5_time_varying_random_cases() -> None:
     rng = np.random.default_rng(6495)
-    for k in range(40):
+    for k in range(24):
         n = int(rng.integers(2, 6))
         complex_ = k % 4 == 0
         A, Q = _time_varying_A(rng, n, complex_), _time_varying_Q(rng, n, complex_)

@@ -159,3 +159,24 @@ def test_bad_shapes_and_values_are_refused() -> None:
         lyapunov_trace_bounds(np.ones((2, 3)), np.eye(2))
     with pytest.raises(ValidationError, match=r"non-finite"):
         lyapunov_trace_bounds(np.array([[np.nan, 0.0], [0.0, -1.0]]), np.eye(2))
+
+
+def test_6_77_ratio_bounds_follow_corrected_order() -> None:
+    """(6.77) follows from (6.68): corrected −2μ_M <= tr(Q)/tr(P) <= −2μ_m. The printed (6.77)/(6.78)
+    upper end −2μ_M fails: A = [[−1, 1], [0, −1]], Q = I gives tr(Q)/tr(P) = 1.6 and
+    λ_min(Q)/λ_max(P) = 1.1056 > −2μ_M(A) = 1."""
+    A = np.array([[-1.0, 1.0], [0.0, -1.0]])
+    Q = np.eye(2)
+    P = solve_lyapunov(A, Q)
+    assert mu_max(A) == pytest.approx(-0.5) and mu_min(A) == pytest.approx(-1.5)
+    ratio = 2.0 / np.trace(P)
+    assert ratio == pytest.approx(1.6, rel=1e-12)
+    assert 1.0 / np.linalg.eigvalsh(P)[-1] > -2 * mu_max(A)  # printed (6.78) violated
+    b = lyapunov_trace_bounds(A, Q)
+    assert np.trace(Q) / b.upper <= ratio <= np.trace(Q) / b.lower
+    rng = np.random.default_rng(677)
+    for _ in range(50):
+        n = int(rng.integers(2, 8))
+        A = _mu_negative_matrix(rng, n)
+        P = solve_lyapunov(A, np.eye(n))
+        assert 1.0 / np.linalg.eigvalsh(P)[-1] <= -2 * mu_min(A) * (1 + RTOL)  # corrected (6.78)
