@@ -1,0 +1,26 @@
+# Node parameters of the flexible-link scenario (Example 2.1): plant = the model (2.59)
+# behind the generic simulated driver (y = [theta_m, omega_m] as one joint "motor"),
+# observer = (2.50), controller = u = -K x_hat (2.37). No estimator node.
+/**:
+  ros__parameters:
+    scenario: flexible-link
+    config_file: ""
+plant:
+  ros__parameters:
+    rate_hz: 0.0                # 0 = 1 / sim.dt = 1 kHz
+    watchdog_periods: 5
+    lockstep_timeout_s: 0.5
+    duration_s: 0.0
+    publish_truth: true
+    start_subscribers: 2        # observer, controller
+    startup_timeout_s: 10.0
+observer:
+  ros__parameters:
+    stale_after_s: 0.1          # real time: drop joint states older than this [s]
+controller:
+  ros__parameters:
+    max_pending: 50
+recorder:
+  ros__parameters:
+    bag_dir: bags
+    bag_name: ""

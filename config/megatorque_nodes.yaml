@@ -1,0 +1,31 @@
+# Node parameters of the Megatorque scenario (Sec. 5.2.3), for
+#   install/lipschitz_ctl/lib/lipschitz_ctl/<node> --ros-args --params-file config/ros.yaml \
+#       --params-file config/megatorque_nodes.yaml
+# and for the in-process harness (lipschitz-ctl run megatorque).
+/**:
+  ros__parameters:
+    scenario: megatorque
+    config_file: ""             # "" = the installed config/megatorque.yaml
+plant:
+  ros__parameters:
+    rate_hz: 0.0                # 0 = 1 / drive.control_period = 500 Hz
+    watchdog_periods: 5         # zero torque after 5 periods without a valid command
+    lockstep_timeout_s: 0.5     # lockstep: advance with the watchdog after this wall time
+    duration_s: 0.0             # 0 = run until shut down
+    publish_truth: true
+    start_subscribers: 3        # observer, estimator, controller
+    startup_timeout_s: 10.0
+observer:
+  ros__parameters:
+    velocity_bandwidth: 60.0    # rad/s, both corrector poles at exp(-60 * 0.002)
+    use_model: true
+estimator:
+  ros__parameters:
+    stale_after_s: 0.1          # real time: drop joint states older than this [s]
+controller:
+  ros__parameters:
+    max_pending: 50
+recorder:
+  ros__parameters:
+    bag_dir: bags
+    bag_name: ""

@@ -1,0 +1,96 @@
+"""``BagReplayDriver``: joint states played back from a recorded bag, one per ``read()``.
+
+Lets the estimator and observer run offline over a recorded run exactly as
+they ran live: the replay feeds them the same messages. ``write()`` is
+accepted (and saturated) but cannot change the recording; the efforts that
+were applied live are in the recorded joint states.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from msg_utils import bags
+from msg_utils.conversions import JointSample, read_array_any, read_joint_state
+from msg_utils.errors import MalformedMessageError
+from msg_utils.topics import GROUND_TRUTH, JOINT_STATES
+
+from ..errors import BagError, DriverError
+from .base import FloatArray, JointLimits, JointReading, LifecycleDriver
+
+
+class BagReplayDriver(LifecycleDriver):
+    """Play ``/joint_states`` (and the matching ``/plant/ground_truth``) from a bag.
+
+    Parameters
+    ----------
+    bag
+        Bag directory (or its ``.mcap``).
+    joint_names
+        Expected joints, in the order ``read()`` returns them.
+    dt
+        Nominal period of the recording [s].
+    recover
+        Read a truncated bag's complete chunks instead of failing.
+    """
+
+    def __init__(
+        self,
+        bag: Path | str,
+        joint_names: Sequence[str],
+        *,
+        dt: float,
+        effort_limits: Sequence[float] | None = None,
+        recover: bool = False,
+    ) -> None:
+        n = len(joint_names)
+        eff = np.full(n, np.inf) if effort_limits is None else np.asarray(effort_limits, dtype=float)
+        super().__init__(joint_names, JointLimits(eff, np.full(n, np.inf)), dt)
+        self.bag = Path(bag)
+        self.recover = recover
+        self.samples: list[JointSample] = []
+        self.truth: dict[float, dict[str, float]] = {}
+        self.skipped = 0
+        self.complete = True
+        self._i = 0
+
+    def _on_configure(self) -> None:
+        from rclpy.serialization import deserialize_message
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray
+
+        rec = bags.read_raw(self.bag, [JOINT_STATES, GROUND_TRUTH], recover=self.recover)
+        self.complete = rec.complete
+        samples: list[JointSample] = []
+        for m in rec.messages:
+            try:
+                if m.topic == JOINT_STATES:
+                    samples.append(read_joint_state(deserialize_message(m.data, JointState), self.joint_names))
+                else:
+                    labels, values, stamp = read_array_any(deserialize_message(m.data, Float64MultiArray))
+                    self.truth[stamp] = dict(zip(labels, values.tolist()))
+            except MalformedMessageError:
+                self.skipped += 1
+        samples.sort(key=lambda s: s.stamp)
+        if not samples:
+            raise BagError(f"bag {self.bag} holds no usable {JOINT_STATES} for joints {list(self.joint_names)}")
+        self.samples = samples
+        self._i = 0
+
+    @property
+    def remaining(self) -> int:
+        """Joint states not read yet."""
+        return len(self.samples) - self._i
+
+    def _on_read(self) -> JointReading:
+        if self._i >= len(self.samples):
+            raise DriverError(f"bag {self.bag} exhausted after {len(self.samples)} joint states")
+        s = self.samples[self._i]
+        self._i += 1
+        return JointReading(s.stamp, s.position, s.velocity, s.effort, dict(self.truth.get(s.stamp, {})))
+
+    def _on_write(self, applied: FloatArray) -> None:
+        """Nothing to drive: the recording already holds what was applied."""

@@ -1,0 +1,229 @@
+"""The in-process harness: a scenario's nodes in one process on one EventsExecutor.
+
+``Loop`` builds plant, observer, (estimator,) controller and recorder with
+their parameter files (``config/ros.yaml`` + ``config/<scenario>_nodes.yaml``)
+and the run's overrides, waits until every publisher sees all its
+subscribers, runs N seconds in lockstep or real time, drains the recorder
+and tears everything down (also when something fails).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from ..errors import LipschitzCtlError
+from ..nodes.adapters import wiring
+from ..nodes.controller import ControllerNode
+from ..nodes.estimator import EstimatorNode
+from ..nodes.observer import ObserverNode
+from ..nodes.plant import PlantNode
+from ..nodes.recorder import RecorderNode, default_bag_name
+from .params import as_overrides, node_parameters
+from .ros_env import ros_context
+
+
+class HarnessError(LipschitzCtlError):
+    """The in-process loop could not be brought up or did not finish in time."""
+
+
+@dataclass
+class LoopOptions:
+    """How to run the loop."""
+
+    mode: str = "lockstep"
+    seconds: float = 2.0
+    record: bool = True
+    bag_dir: Path = Path("bags")
+    bag_name: str | None = None
+    domain_id: int | None = None
+    node_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    wall_timeout_s: float | None = None
+    match_timeout_s: float = 15.0
+
+
+class Loop:
+    """Context manager owning the context, the executor and the nodes of one run."""
+
+    def __init__(self, scenario: str, cfg: Mapping[str, Any], opts: LoopOptions) -> None:
+        if opts.mode not in ("lockstep", "realtime"):
+            raise HarnessError(f"mode must be 'lockstep' or 'realtime', got {opts.mode!r}")
+        if not opts.seconds > 0:
+            raise HarnessError(f"seconds must be > 0, got {opts.seconds}")
+        self.scenario = scenario
+        self.cfg = cfg
+        self.opts = opts
+        self.wiring = wiring(scenario, cfg)
+        self.nodes: dict[str, Any] = {}
+        self._ctx_cm: Any = None
+        self.context: Any = None
+        self.executor: Any = None
+        self.bag: Path | None = None
+        self.wall_s = 0.0
+
+    # ------------------------------------------------------------------ build / teardown
+    def _params(self, node: str, extra: Mapping[str, Any]) -> list[Any]:
+        base = dict(extra)
+        base.update(self.opts.node_overrides.get(node, {}))
+        return as_overrides(node_parameters(self.scenario, node, base))
+
+    def __enter__(self) -> Loop:
+        from rclpy.experimental import EventsExecutor
+
+        self._ctx_cm = ros_context(self.opts.domain_id)
+        self.context = self._ctx_cm.__enter__()
+        try:
+            lock = self.opts.mode == "lockstep"
+            common = {"mode": self.opts.mode, "use_sim_time": lock, "scenario": self.scenario}
+            kw = {"context": self.context, "cfg": self.cfg}
+            self.nodes["plant"] = PlantNode(
+                **kw, parameter_overrides=self._params(
+                    "plant", {**common, "duration_s": float(self.opts.seconds), "autostart": False}
+                )
+            )
+            self.nodes["observer"] = ObserverNode(**kw, parameter_overrides=self._params("observer", common))
+            if self.wiring.has_estimator:
+                self.nodes["estimator"] = EstimatorNode(**kw, parameter_overrides=self._params("estimator", common))
+            self.nodes["controller"] = ControllerNode(**kw, parameter_overrides=self._params("controller", common))
+            if self.opts.record:
+                name = self.opts.bag_name or default_bag_name(f"{self.scenario}-{self.opts.mode}")
+                rec_params = {"mode": self.opts.mode, "use_sim_time": lock, "bag_dir": str(self.opts.bag_dir),
+                              "bag_name": name}
+                self.nodes["recorder"] = RecorderNode(
+                    context=self.context, parameter_overrides=self._params("recorder", rec_params)
+                )
+                self.bag = self.nodes["recorder"].path
+            self.executor = EventsExecutor(context=self.context)
+            for node in self.nodes.values():
+                self.executor.add_node(node)
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        rec = self.nodes.get("recorder")
+        if rec is not None:
+            rec.close()
+        if self.executor is not None:
+            for node in list(self.nodes.values()):
+                try:
+                    self.executor.remove_node(node)
+                except Exception:  # the executor may already be shut down
+                    pass
+            self.executor.shutdown(timeout_sec=2.0)
+            self.executor = None
+        for node in self.nodes.values():
+            node.destroy_node()
+        self.nodes.clear()
+        if self._ctx_cm is not None:
+            self._ctx_cm.__exit__(exc_type, exc, tb)
+            self._ctx_cm = None
+
+    # --------------------------------------------------------------------------- running
+    def spin_for(self, seconds: float) -> None:
+        """Spin the executor for ``seconds`` of wall time."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.05, max(1e-3, end - time.monotonic())))
+
+    def spin_until(self, cond: Any, timeout_s: float, what: str) -> None:
+        """Spin until ``cond()`` holds; raise :class:`HarnessError` naming ``what`` after ``timeout_s``."""
+        end = time.monotonic() + timeout_s
+        while not cond():
+            if time.monotonic() > end:
+                raise HarnessError(f"timed out after {timeout_s:.1f} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def expected_matches(self) -> list[tuple[str, Any, int]]:
+        """(label, publisher, number of subscribers it must see) for every link of the topology."""
+        rec = 1 if "recorder" in self.nodes else 0
+        n = self.nodes
+        state_subs = 1 + (1 if "estimator" in n else 0) + 1 + rec  # observer, estimator, controller, recorder
+        links = [
+            ("plant /joint_states", n["plant"].pub_state, state_subs),
+            ("plant /plant/ground_truth", n["plant"].pub_truth, rec),
+            ("controller /joint_commands", n["controller"].pub, 1 + rec),
+            ("observer /observer/state", n["observer"].pub,
+             rec + (1 if "observer" in self.wiring.controller_inputs else 0)),
+        ]
+        if n["plant"].pub_clock is not None:
+            # every node with use_sim_time subscribes /clock through its TimeSource, the recorder records it too
+            links.append(("plant /clock", n["plant"].pub_clock, len(n) - 1 + rec))
+        if "estimator" in n:
+            links.append(("estimator /estimator/estimate", n["estimator"].pub,
+                          rec + (1 if "estimate" in self.wiring.controller_inputs else 0)))
+        for name, node in n.items():
+            if hasattr(node, "health"):
+                links.append((f"{name} /diagnostics", node.health.pub, rec))
+        return links
+
+    def wait_matched(self) -> None:
+        """Spin until every publisher has discovered all its subscribers (bounded)."""
+        links = self.expected_matches()
+
+        def ok() -> bool:
+            return all(pub.get_subscription_count() >= want for _, pub, want in links)
+
+        try:
+            self.spin_until(ok, self.opts.match_timeout_s, "DDS discovery")
+        except HarnessError as exc:
+            missing = [f"{lbl}: {pub.get_subscription_count()}/{want}" for lbl, pub, want in links
+                       if pub.get_subscription_count() < want]
+            raise HarnessError(f"{exc}; unmatched: {missing}") from exc
+        if "controller" in self.nodes:
+            cmd_sub_ok = lambda: self.nodes["plant"].count_publishers("/joint_commands") >= 1  # noqa: E731
+            self.spin_until(cmd_sub_ok, self.opts.match_timeout_s, "the command publisher")
+
+    def run(self) -> None:
+        """Start the plant, spin until it has run ``seconds``, then drain the recorder."""
+        self.wait_matched()
+        plant = self.nodes["plant"]
+        t0 = time.monotonic()
+        plant.start()
+        limit = self.opts.wall_timeout_s
+        if limit is None:
+            limit = 60.0 + (self.opts.seconds * (40.0 if self.opts.mode == "lockstep" else 3.0))
+        self.executor.spin_until_future_complete(plant.done, timeout_sec=limit)
+        if not plant.finished:
+            raise HarnessError(f"the {self.opts.mode} run did not finish {self.opts.seconds} s within {limit:.0f} s")
+        self.wall_s = time.monotonic() - t0
+        for node in self.nodes.values():
+            h = getattr(node, "health", None)
+            if h is not None and h.timer is not None:
+                h.timer.cancel()
+        if "recorder" in self.nodes:
+            try:
+                self.spin_until(self.recorder_complete, 10.0 if self.opts.mode == "lockstep" else 2.0,
+                                "the recorder to receive every message")
+            except HarnessError:
+                if self.opts.mode == "lockstep":  # reliable QoS: a missing message is a bug
+                    raise
+                # real time: best-effort topics may lose samples; the deficit is reported, not hidden
+
+    def published_counts(self) -> dict[str, int]:
+        """Messages each topic's publisher sent (what the bag must hold)."""
+        n = self.nodes
+        plant = n["plant"]
+        out = {
+            "/joint_states": plant.ticks,
+            "/joint_commands": n["controller"].published,
+            "/observer/state": n["observer"].published,
+            "/plant/ground_truth": plant.ticks if plant.truth_labels else 0,
+            "/diagnostics": sum(node.health.published for node in n.values() if hasattr(node, "health")),
+        }
+        if plant.pub_clock is not None:
+            out["/clock"] = plant.ticks
+        if "estimator" in n:
+            out["/estimator/estimate"] = n["estimator"].published
+        return out
+
+    def recorder_complete(self) -> bool:
+        counts = self.nodes["recorder"].counts
+        return all(counts.get(t, 0) >= c for t, c in self.published_counts().items())

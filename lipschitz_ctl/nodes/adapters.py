@@ -1,0 +1,301 @@
+"""Per-scenario wiring of the pure step() classes behind the nodes' uniform interfaces.
+
+A node never knows which thesis example it runs: it asks this module for
+the scenario's driver, estimator, observer and control law and calls one
+``step``/``compute`` per message. Every numeric thing happens in the
+library classes these adapters hold.
+
+Scenarios wired here: ``megatorque`` (Sec. 5.2.3) and ``flexible-link``
+(Example 2.1).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from msg_utils.conversions import JointSample
+
+from ..config import get
+from ..drivers.base import FloatArray, LifecycleDriver
+from ..errors import ConfigError
+
+MEGATORQUE = "megatorque"
+FLEXIBLE_LINK = "flexible-link"
+SCENARIOS = (MEGATORQUE, FLEXIBLE_LINK)
+
+
+def _check(scenario: str) -> None:
+    if scenario not in SCENARIOS:
+        raise ConfigError(f"scenario {scenario!r} has no ROS wiring; wired: {list(SCENARIOS)}")
+
+
+@dataclass(frozen=True)
+class ScenarioWiring:
+    """What every node of a scenario agrees on."""
+
+    scenario: str
+    joint_names: tuple[str, ...]
+    dt: float
+    has_estimator: bool
+    controller_inputs: tuple[str, ...]  # among "joint_states", "estimate", "observer"
+
+
+def wiring(scenario: str, cfg: Mapping[str, Any]) -> ScenarioWiring:
+    """Joint names, control period and the controller's inputs of ``scenario``."""
+    _check(scenario)
+    if scenario == MEGATORQUE:
+        dt = float(get(cfg, "drive.control_period"))
+        law = controller_law(scenario, cfg)
+        inputs = ("joint_states", "estimate") if law == "adaptive" else ("joint_states",)
+        return ScenarioWiring(scenario, ("base", "elbow"), dt, True, inputs)
+    dt = float(get(cfg, "sim.dt"))
+    return ScenarioWiring(scenario, ("motor",), dt, False, ("observer",))
+
+
+def controller_law(scenario: str, cfg: Mapping[str, Any]) -> str:
+    """``adaptive`` (5.79) or ``ideal`` (5.107) for the arm (``ros.controller`` key, default adaptive);
+    ``output_feedback`` (2.37) for the flexible link."""
+    if scenario == MEGATORQUE:
+        law = str(cfg.get("ros", {}).get("controller", "adaptive"))
+        if law not in ("adaptive", "ideal"):
+            raise ConfigError(f"megatorque ros.controller must be 'adaptive' or 'ideal', got {law!r}")
+        return law
+    return "output_feedback"
+
+
+# ----------------------------------------------------------------------------- driver
+def make_driver(scenario: str, cfg: Mapping[str, Any]) -> LifecycleDriver:
+    """The simulated plant of ``scenario`` behind the JointDriver lifecycle (not configured yet)."""
+    _check(scenario)
+    if scenario == MEGATORQUE:
+        from ..drivers.megatorque import SimulatedMegatorque
+        from ..models.megatorque_sim import ArmSimulator
+
+        sim = ArmSimulator.from_config(cfg)
+        arm = get(cfg, "arm")
+        trip = float(cfg.get("ros", {}).get("velocity_trip_rev_s", get(cfg, "drive.max_speed_rev_s")))
+        return SimulatedMegatorque(
+            sim,
+            get(cfg, "sim.x0"),
+            dt=float(get(cfg, "drive.control_period")),
+            effort_limits=arm["tau_max"],
+            velocity_trip=trip * 2.0 * np.pi,
+        )
+    from ..drivers.simulated_model import SimulatedModelDriver
+    from ..models.flexible_link import STATE_NAMES, FlexibleLinkModel
+
+    model = FlexibleLinkModel.from_config(get(cfg, "model"))
+    return SimulatedModelDriver(
+        model.rhs,
+        model.C,
+        get(cfg, "sim.x0"),
+        joint_names=("motor",),
+        position_rows=[0],
+        velocity_rows=[1],
+        effort_limits=[np.inf],
+        dt=float(get(cfg, "sim.dt")),
+        substeps=int(get(cfg, "sim.plant_substeps")),
+        state_labels=STATE_NAMES,
+    )
+
+
+# -------------------------------------------------------------------------- estimator
+class Estimator(Protocol):
+    labels: tuple[str, ...]
+
+    def step(self, t: float, dt: float, sample: JointSample) -> FloatArray: ...
+
+
+#: Labels of the published estimate of the arm: θ̂ (5.93), θ̂*(t) (5.80), φ̂*(t) (5.81), window.
+ARM_ESTIMATE_LABELS = (
+    "I0", "I1", "d0", "d1", "fv", "fc",
+    "I_hat", "d_hat", "fv_hat", "fc_hat",
+    "Idot_hat", "ddot_hat", "fvdot_hat", "fcdot_hat",
+    "t0", "reset",
+)
+
+
+def pack_arm_estimate(est: Any) -> FloatArray:
+    """A ``BaseLinkEstimate`` as the values of :data:`ARM_ESTIMATE_LABELS`."""
+    return np.concatenate(
+        [est.theta_hat, est.theta_star, est.phi_star, [est.t0, 1.0 if est.reset else 0.0]]
+    ).astype(float)
+
+
+def unpack_arm_estimate(t: float, values: FloatArray) -> Any:
+    """Rebuild the ``BaseLinkEstimate`` at ``t`` from :func:`pack_arm_estimate` values."""
+    from ..controllers.mechanical import BaseLinkEstimate
+
+    v = np.asarray(values, dtype=float)
+    return BaseLinkEstimate(
+        t=t, t0=float(v[14]), theta_hat=v[0:6].copy(), theta_star=v[6:10].copy(),
+        phi_star=v[10:14].copy(), reset=bool(v[15] != 0.0),
+    )
+
+
+@dataclass
+class ArmEstimator:
+    """The adaptive estimator of Ch. 5 (projected gradient (5.93), windows + resetting (5.96))."""
+
+    inner: Any
+    labels: tuple[str, ...] = ARM_ESTIMATE_LABELS
+
+    def step(self, t: float, dt: float, sample: JointSample) -> FloatArray:
+        est = self.inner.step(t, dt, float(sample.position[0]), float(sample.velocity[0]))
+        return pack_arm_estimate(est)
+
+
+def make_estimator(scenario: str, cfg: Mapping[str, Any]) -> Estimator | None:
+    """The scenario's parameter estimator, or None (the flexible link has none)."""
+    _check(scenario)
+    if scenario != MEGATORQUE:
+        return None
+    from ..controllers.mechanical import BaseLinkEstimator
+
+    return ArmEstimator(BaseLinkEstimator.from_config(cfg))
+
+
+# --------------------------------------------------------------------------- observer
+class Observer(Protocol):
+    labels: tuple[str, ...]
+
+    def step(self, t: float, dt: float, sample: JointSample) -> FloatArray: ...
+
+
+@dataclass
+class FlexibleLinkObserver:
+    """Observer (2.50) fed from the joint states alone.
+
+    Sample k carries y_k and, in its effort field, the input u_{k−1} that was
+    applied over [t_{k−1}, t_k]; so at sample k the observer advances x̂ over
+    that interval with (y_{k−1}, u_{k−1}) held — exactly the order of the
+    offline loop — and publishes x̂(t_k).
+    """
+
+    inner: Any
+    labels: tuple[str, ...]
+    _prev: tuple[float, FloatArray] | None = None
+
+    def step(self, t: float, dt: float, sample: JointSample) -> FloatArray:
+        y = np.concatenate([sample.position, sample.velocity])
+        if self._prev is not None:
+            t_prev, y_prev = self._prev  # advance over [t_prev, t_prev + dt) with the nominal period
+            self.inner.step(t_prev, dt, y_prev, sample.effort)
+        self._prev = (t, y)
+        return np.asarray(self.inner.x_hat, dtype=float).copy()
+
+
+@dataclass
+class ArmVelocityObserver:
+    """Joint-velocity observer of the arm (:mod:`lipschitz_ctl.estimation.joint_velocity_observer`)."""
+
+    inner: Any
+    labels: tuple[str, ...] = ("q_hat[0]", "q_hat[1]", "qd_hat[0]", "qd_hat[1]")
+
+    def step(self, t: float, dt: float, sample: JointSample) -> FloatArray:
+        return np.asarray(self.inner.step(t, sample.position, sample.effort), dtype=float)
+
+
+def make_observer(scenario: str, cfg: Mapping[str, Any]) -> Observer:
+    """The scenario's state observer."""
+    _check(scenario)
+    if scenario == MEGATORQUE:
+        from ..estimation.joint_velocity_observer import JointVelocityObserver
+
+        return ArmVelocityObserver(JointVelocityObserver.from_config(cfg))
+    from ..models.flexible_link import STATE_NAMES
+    from ..scenarios.flexible_link import build_design, make_controller
+
+    x_hat0 = np.asarray(get(cfg, "sim.xhat0"), dtype=float)
+    ctl = make_controller(build_design(cfg), x_hat0)
+    return FlexibleLinkObserver(ctl.observer, tuple(f"{n}_hat" for n in STATE_NAMES))
+
+
+# ------------------------------------------------------------------------- controller
+@dataclass
+class ControlInputs:
+    """What the controller node collected for one tick."""
+
+    t: float
+    dt: float
+    joint_states: JointSample | None = None
+    estimate: FloatArray | None = None
+    observer: FloatArray | None = None
+
+
+class ControlLaw(Protocol):
+    def compute(self, inputs: ControlInputs) -> FloatArray: ...
+
+
+@dataclass
+class ArmAdaptiveLaw:
+    """τ₁ from (5.79) with (5.97); τ₂ from the elbow's torque schedule."""
+
+    controller: Any
+    elbow: Any
+
+    def compute(self, inputs: ControlInputs) -> FloatArray:
+        s = inputs.joint_states
+        assert s is not None and inputs.estimate is not None
+        est = unpack_arm_estimate(inputs.t, inputs.estimate)
+        tau1 = self.controller.step(inputs.t, inputs.dt, float(s.position[0]), float(s.velocity[0]), est)
+        return np.array([tau1, self.elbow(inputs.t)], dtype=float)
+
+
+@dataclass
+class ArmIdealLaw:
+    """τ₁ from the ideal controller (5.107) with (5.109); τ₂ from the schedule."""
+
+    controller: Any
+    elbow: Any
+
+    def compute(self, inputs: ControlInputs) -> FloatArray:
+        s = inputs.joint_states
+        assert s is not None
+        tau2 = float(self.elbow(inputs.t))
+        tau1 = self.controller.step(
+            inputs.t, inputs.dt, float(s.position[0]), float(s.velocity[0]),
+            float(s.position[1]), float(s.velocity[1]), tau2,
+        )
+        return np.array([tau1, tau2], dtype=float)
+
+
+@dataclass
+class OutputFeedbackLaw:
+    """u = −K x̂ (2.37) with x̂ from the observer node (the lead's ``OutputFeedbackController.control``)."""
+
+    controller: Any
+    n_state: int = field(default=4)
+
+    def compute(self, inputs: ControlInputs) -> FloatArray:
+        assert inputs.observer is not None
+        self.controller.observer.x_hat = np.asarray(inputs.observer, dtype=float).copy()
+        return np.asarray(self.controller.control(), dtype=float).reshape(-1)
+
+
+def make_control_law(scenario: str, cfg: Mapping[str, Any]) -> ControlLaw:
+    """The scenario's control law."""
+    _check(scenario)
+    if scenario == MEGATORQUE:
+        from ..controllers.mechanical import AdaptiveBaseController, ElbowTorqueSchedule, IdealBaseController
+
+        elbow = ElbowTorqueSchedule.from_config(cfg)
+        if controller_law(scenario, cfg) == "adaptive":
+            return ArmAdaptiveLaw(AdaptiveBaseController.from_config(cfg), elbow)
+        return ArmIdealLaw(IdealBaseController.from_config(cfg), elbow)
+    from ..scenarios.flexible_link import build_design, make_controller
+
+    return OutputFeedbackLaw(make_controller(build_design(cfg), np.zeros(4)))
+
+
+def truth_labels(reading_truth: Mapping[str, float]) -> tuple[str, ...]:
+    """Ground-truth labels in a stable order (the driver's insertion order)."""
+    return tuple(reading_truth.keys())
+
+
+def as_list(values: Sequence[float] | FloatArray) -> list[float]:
+    return [float(v) for v in values]

@@ -1,0 +1,209 @@
+"""What every node of the suite shares: validated parameters, drop counting, health, diagnostics.
+
+Nodes are thin: they declare and validate parameters, wire topics with the
+QoS of :func:`msg_utils.qos.topic_qos`, drop and count malformed input and
+make one ``step()`` call per message.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import ConfigError
+
+Validator = Callable[[Any], str | None]
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One node parameter: default, validator (returns a reason when it rejects), description."""
+
+    name: str
+    default: Any
+    description: str
+    validate: Validator | None = None
+    read_only: bool = False
+
+
+def one_of(*choices: str) -> Validator:
+    def check(v: Any) -> str | None:
+        return None if v in choices else f"must be one of {list(choices)}, got {v!r}"
+
+    return check
+
+
+def positive_number(v: Any) -> str | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0 or v != v or v == float("inf"):
+        return f"must be a finite number > 0, got {v!r}"
+    return None
+
+
+def non_negative_number(v: Any) -> str | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0 or v == float("inf"):
+        return f"must be a finite number >= 0, got {v!r}"
+    return None
+
+
+def positive_int(v: Any) -> str | None:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        return f"must be an integer >= 1, got {v!r}"
+    return None
+
+
+def non_negative_int(v: Any) -> str | None:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        return f"must be an integer >= 0, got {v!r}"
+    return None
+
+
+def declare_validated(node: Any, specs: Sequence[ParamSpec]) -> dict[str, Any]:
+    """Declare ``specs`` on ``node``, validate the initial values, and validate every later set.
+
+    A rejected set returns ``SetParametersResult(successful=False, reason=...)``
+    naming the parameter and the violated condition; the node keeps the old value.
+
+    Raises
+    ------
+    ConfigError
+        If an initial value (default, ``--params-file`` or override) is invalid.
+    """
+    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+
+    by_name = {s.name: s for s in specs}
+    values: dict[str, Any] = {}
+    for s in specs:
+        desc = ParameterDescriptor(description=s.description, read_only=s.read_only)
+        p = node.declare_parameter(s.name, s.default, desc)
+        v = p.value
+        if s.validate is not None:
+            reason = s.validate(v)
+            if reason:
+                raise ConfigError(f"node {node.get_name()}: parameter {s.name} {reason}")
+        values[s.name] = v
+
+    def on_set(params: Sequence[Any]) -> Any:
+        for p in params:
+            s = by_name.get(p.name)
+            if s is None or s.validate is None:
+                continue
+            reason = s.validate(p.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=f"{p.name} {reason}")
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return values
+
+
+@dataclass
+class DropCounter:
+    """Counts dropped input per reason and logs rate-limited (at most once per ``period_s`` per reason)."""
+
+    logger: Any
+    period_s: float = 1.0
+    counts: dict[str, int] = field(default_factory=dict)
+    _last: dict[str, float] = field(default_factory=dict)
+
+    def drop(self, reason: str, detail: str) -> None:
+        self.counts[reason] = self.counts.get(reason, 0) + 1
+        now = time.monotonic()
+        if now - self._last.get(reason, -1e9) >= self.period_s:
+            self._last[reason] = now
+            self.logger.warning(f"dropped input ({reason}, {self.counts[reason]} so far): {detail}")
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+
+@dataclass
+class RateMeter:
+    """Counts events and measures their rate over wall time."""
+
+    count: int = 0
+    first: float | None = None
+    last: float | None = None
+
+    def tick(self) -> None:
+        now = time.perf_counter()
+        if self.first is None:
+            self.first = now
+        self.last = now
+        self.count += 1
+
+    @property
+    def rate_hz(self) -> float:
+        if self.count < 2 or self.first is None or self.last is None or self.last <= self.first:
+            return 0.0
+        return (self.count - 1) / (self.last - self.first)
+
+
+class Health:
+    """Publishes a node's health on ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``).
+
+    ``values()`` is called at each publication and must return a flat mapping
+    of numbers/strings; ``level()`` returns 0 (OK), 1 (WARN) or 2 (ERROR)
+    with a message.
+    """
+
+    def __init__(
+        self,
+        node: Any,
+        values: Callable[[], Mapping[str, Any]],
+        level: Callable[[], tuple[int, str]],
+        *,
+        period_s: float,
+        qos: Any,
+    ) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.node = node
+        self._values = values
+        self._level = level
+        self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        self.published = 0
+        self.timer = node.create_timer(period_s, self.publish) if period_s > 0 else None
+
+    def message(self) -> Any:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        arr = DiagnosticArray()
+        arr.header.stamp = self.node.get_clock().now().to_msg()
+        st = DiagnosticStatus()
+        lvl, text = self._level()
+        st.level = bytes([lvl])
+        st.name = f"lipschitz_ctl: {self.node.get_name()}"
+        st.hardware_id = self.node.get_name()
+        st.message = text
+        st.values = [KeyValue(key=str(k), value=_fmt(v)) for k, v in self._values().items()]
+        arr.status = [st]
+        return arr
+
+    def publish(self) -> None:
+        self.pub.publish(self.message())
+        self.published += 1
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
+
+
+def time_of(stamp: float, *, origin: float | None, dt: float) -> float:
+    """Run time [s] of a sample stamped ``stamp``.
+
+    With ``origin`` None (lockstep, sim time starts at 0) the stamp is snapped
+    to the tick grid ``k·dt`` (stamps are integral nanoseconds, so this
+    recovers exactly the ``t_k = k·dt`` the offline simulation uses); else
+    ``stamp - origin`` (real time: wall-clock stamps relative to the first sample).
+    """
+    if origin is None:
+        k = round(stamp / dt)
+        if abs(stamp - k * dt) < 1e-7:
+            return k * dt
+        return stamp
+    return stamp - origin

@@ -1,0 +1,121 @@
+"""The ``controller`` node: the scenario's control law, publishing ``/joint_commands``.
+
+Megatorque: τ₁ from the adaptive law (5.79) + (5.97) with the estimator's
+θ̂*(t), φ̂*(t) (or the ideal law (5.107) + (5.109)), τ₂ from the elbow's
+torque schedule. Flexible link: u = −K x̂ (2.37) with x̂ from the observer
+node. Inputs are joined by stamp: the command for sample k is computed once
+every input stamped t_k has arrived (joint state, estimate and/or observer
+state) and carries that stamp, so the plant can match it to its tick.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from msg_utils.conversions import JointSample, make_array, read_array
+from msg_utils.errors import MalformedMessageError
+from msg_utils.topics import ESTIMATE, JOINT_COMMANDS, OBSERVER_STATE
+
+from ..errors import ValidationError
+from .adapters import ARM_ESTIMATE_LABELS, ControlInputs, make_control_law, make_observer
+from .common import ParamSpec, positive_int, time_of
+from .sample_consumer import SampleConsumer
+from .suite_node import StampOrder
+
+CONTROLLER_PARAMS = (
+    ParamSpec("max_pending", 50, "samples waiting for their other inputs before the oldest is dropped",
+              positive_int),
+)
+
+
+class ControllerNode(SampleConsumer):
+    """Joins its inputs by stamp and publishes one command per complete sample."""
+
+    def __init__(self, *, cfg: Mapping[str, Any] | None = None, node_name: str = "controller", **kwargs: Any) -> None:
+        from std_msgs.msg import Float64MultiArray
+
+        super().__init__(node_name, cfg=cfg, extra_params=CONTROLLER_PARAMS, **kwargs)
+        self.law = make_control_law(self.scenario, self.cfg)
+        self.inputs = self.wiring.controller_inputs
+        self.pending: dict[float, dict[str, Any]] = {}
+        self.pub = self.create_publisher(Float64MultiArray, JOINT_COMMANDS, self.qos(JOINT_COMMANDS))
+        self.published = 0
+        self.incomplete = 0
+        self.latency_max = 0.0
+        self._orders = {"estimate": StampOrder(), "observer": StampOrder()}
+        self._labels: dict[str, tuple[str, ...]] = {}
+        if "estimate" in self.inputs:
+            self._labels["estimate"] = ARM_ESTIMATE_LABELS
+            self.sub_est = self.create_subscription(
+                Float64MultiArray, ESTIMATE, lambda m: self._on_array("estimate", m), self.qos(ESTIMATE)
+            )
+        if "observer" in self.inputs:
+            self._labels["observer"] = make_observer(self.scenario, self.cfg).labels
+            self.sub_obs = self.create_subscription(
+                Float64MultiArray, OBSERVER_STATE, lambda m: self._on_array("observer", m), self.qos(OBSERVER_STATE)
+            )
+
+    # ---------------------------------------------------------------------- inputs
+    def on_sample(self, t: float, sample: JointSample) -> None:
+        self._add(sample.stamp, "joint_states", sample)
+
+    def _on_array(self, key: str, msg: Any) -> None:
+        try:
+            values, stamp = read_array(msg, self._labels[key])
+        except MalformedMessageError as exc:
+            self.drops.drop(f"malformed_{key}", str(exc))
+            return
+        why = self._orders[key].check(stamp)
+        if why:
+            self.drops.drop(f"{why}_{key}", f"{key} stamped {stamp:.6f} after {self._orders[key].last:.6f}")
+            return
+        self._orders[key].accept(stamp)
+        if not self.lockstep and self.origin is None and "joint_states" not in self.inputs:
+            self.origin = stamp
+        self._add(stamp, key, values)
+
+    def _add(self, stamp: float, key: str, value: Any) -> None:
+        if key == "joint_states" and "joint_states" not in self.inputs:
+            return
+        entry = self.pending.setdefault(stamp, {})
+        entry[key] = value
+        if all(k in entry for k in self.inputs):
+            self._compute(stamp, entry)
+            for s in [s for s in self.pending if s <= stamp]:
+                if s < stamp:
+                    self.incomplete += 1
+                del self.pending[s]
+        elif len(self.pending) > int(self.p["max_pending"]):
+            oldest = min(self.pending)
+            del self.pending[oldest]
+            self.incomplete += 1
+            self.drops.drop("incomplete", f"inputs for {oldest:.6f} never completed")
+
+    # ----------------------------------------------------------------------- output
+    def _compute(self, stamp: float, entry: Mapping[str, Any]) -> None:
+        t_start = time.perf_counter()
+        t = time_of(stamp, origin=None if self.lockstep else self.origin, dt=self.dt)
+        inputs = ControlInputs(
+            t=t, dt=self.dt, joint_states=entry.get("joint_states"), estimate=entry.get("estimate"),
+            observer=entry.get("observer"),
+        )
+        try:
+            effort = self.law.compute(inputs)
+        except ValidationError as exc:
+            self.drops.drop("rejected_by_law", str(exc))
+            return
+        if not np.all(np.isfinite(effort)):
+            self.drops.drop("non_finite_output", f"control law returned {effort.tolist()}")
+            return
+        self.pub.publish(make_array(self.names, effort, stamp))
+        self.published += 1
+        self.step_time_max = max(self.step_time_max, time.perf_counter() - t_start)
+
+    def health_values(self) -> dict[str, Any]:
+        out = super().health_values()
+        out.update(commands=self.published, incomplete=self.incomplete, pending=len(self.pending))
+        return out

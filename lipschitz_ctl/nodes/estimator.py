@@ -1,0 +1,47 @@
+"""The ``estimator`` node: the adaptive estimator of Ch. 5 on every joint state.
+
+Publishes ``/estimator/estimate``: θ̂ = [I0, I1, d0, d1, f_v, f_c] (5.93), the
+current θ̂*(t) = [Î, d̂, f̂_v, f̂_c] (5.80), φ̂*(t) (5.81), the window start t0
+and whether the window was reset (5.96) at this sample, labelled, with the
+sample's stamp.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from msg_utils.conversions import JointSample, make_array
+from msg_utils.topics import ESTIMATE
+
+from ..errors import ConfigError, ValidationError
+from .adapters import make_estimator
+from .sample_consumer import SampleConsumer
+
+
+class EstimatorNode(SampleConsumer):
+    """Runs the scenario's estimator ``step()`` once per joint state."""
+
+    def __init__(self, *, cfg: Mapping[str, Any] | None = None, node_name: str = "estimator", **kwargs: Any) -> None:
+        from std_msgs.msg import Float64MultiArray
+
+        super().__init__(node_name, cfg=cfg, **kwargs)
+        est = make_estimator(self.scenario, self.cfg)
+        if est is None:
+            raise ConfigError(f"scenario {self.scenario!r} has no parameter estimator")
+        self.estimator = est
+        self.pub = self.create_publisher(Float64MultiArray, ESTIMATE, self.qos(ESTIMATE))
+        self.published = 0
+        self.history: list[tuple[float, Any]] = []
+        self.rejected = 0
+
+    def on_sample(self, t: float, sample: JointSample) -> None:
+        try:
+            values = self.estimator.step(t, self.dt, sample)
+        except ValidationError as exc:
+            self.rejected += 1
+            self.drops.drop("rejected_by_estimator", str(exc))
+            return
+        self.pub.publish(make_array(self.estimator.labels, values, sample.stamp))
+        self.published += 1
+        self.history.append((sample.stamp, values))

@@ -1,0 +1,227 @@
+"""rosbag2 MCAP bags: writing (rosbags), reading (rosbags AnyReader) and truncated-bag recovery (mcap).
+
+A bag is a directory with ``metadata.yaml`` (rosbag2 version 9) and one
+``.mcap`` file (profile ``ros2``, Jazzy RIHS01 type hashes, offered QoS
+profiles per topic). Messages are written as the CDR bytes rclpy received
+(``raw=True`` subscriptions) so the recorder never deserializes.
+
+A bag whose writer died (SIGKILL, power loss) has an ``.mcap`` without its
+summary and end magic and often no ``metadata.yaml``; rosbags refuses it.
+:func:`iter_raw` then raises :class:`BagError` saying so, and
+:func:`recover_raw` reads every complete chunk with mcap's
+``NonSeekingReader``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+
+from lipschitz_ctl.errors import BagError
+
+
+def typestore() -> object:
+    """The rosbags Jazzy typestore (message definitions and RIHS01 hashes)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+@dataclass
+class BagWriter:
+    """Context manager writing a rosbag2 MCAP bag at ``path`` (a new directory).
+
+    Parameters
+    ----------
+    path
+        Bag directory; must not exist yet.
+    topics
+        ``topic -> (msgtype, rclpy QoSProfile)`` of every topic to record.
+    """
+
+    path: Path
+    topics: Mapping[str, tuple[str, object]]
+    counts: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.path = Path(self.path)
+        if self.path.exists():
+            raise BagError(f"bag directory {self.path} exists already; rosbag2 bags are never overwritten")
+        self._writer: object | None = None
+        self._conns: dict[str, object] = {}
+
+    def open(self) -> BagWriter:
+        """Create the bag directory and register every topic."""
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        from .qos import to_bag_qos
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.open()
+        store = typestore()
+        for topic, (msgtype, qos) in self.topics.items():
+            self._conns[topic] = writer.add_connection(
+                topic, msgtype, typestore=store, offered_qos_profiles=[to_bag_qos(qos)]  # type: ignore[arg-type,list-item]
+            )
+            self.counts[topic] = 0
+        self._writer = writer
+        return self
+
+    @property
+    def is_open(self) -> bool:
+        return self._writer is not None
+
+    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+        """Append one serialized (CDR) message of ``topic`` received at ``timestamp_ns``."""
+        if self._writer is None:
+            raise BagError(f"bag {self.path} is not open")
+        conn = self._conns.get(topic)
+        if conn is None:
+            raise BagError(f"topic {topic!r} was not registered in bag {self.path}; known {sorted(self._conns)}")
+        self._writer.write(conn, int(timestamp_ns), data)  # type: ignore[attr-defined]
+        self.counts[topic] += 1
+
+    def close(self) -> None:
+        """Write the MCAP summary and ``metadata.yaml`` (idempotent)."""
+        if self._writer is not None:
+            writer, self._writer = self._writer, None
+            writer.close()  # type: ignore[attr-defined]
+
+    def __enter__(self) -> BagWriter:
+        return self.open()
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class RawMessage:
+    """One recorded message: topic, type, receive time [ns], CDR bytes."""
+
+    topic: str
+    msgtype: str
+    timestamp_ns: int
+    data: bytes
+
+
+def mcap_file(path: Path | str) -> Path:
+    """The ``.mcap`` file of a bag directory (or ``path`` itself if it is one)."""
+    p = Path(path)
+    if p.is_file() and p.suffix == ".mcap":
+        return p
+    if not p.exists():
+        raise BagError(f"bag not found: {p}")
+    files = sorted(p.glob("*.mcap"))
+    if len(files) != 1:
+        raise BagError(f"bag {p} must hold exactly one .mcap file, found {[f.name for f in files]}")
+    return files[0]
+
+
+def iter_raw(path: Path | str, topics: Sequence[str] | None = None) -> Iterator[RawMessage]:
+    """Every message of an intact bag in time order, read with rosbags' ``AnyReader``.
+
+    Raises
+    ------
+    BagError
+        If the bag is missing, truncated or corrupted (the message says how to
+        recover what is in its complete chunks: :func:`recover_raw`).
+    """
+    from rosbags.highlevel import AnyReader
+
+    p = Path(path)
+    if not p.exists():
+        raise BagError(f"bag not found: {p}")
+    bagdir = p.parent if p.is_file() else p
+    try:
+        reader = AnyReader([bagdir], default_typestore=typestore())  # type: ignore[arg-type]
+        reader.open()
+    except Exception as exc:
+        raise BagError(
+            f"bag {bagdir} cannot be read ({type(exc).__name__}: {exc}); it is truncated or corrupted — "
+            "`lipschitz-ctl replay --recover` reads every complete chunk"
+        ) from exc
+    try:
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        try:
+            for conn, t_ns, data in reader.messages(connections=conns):
+                yield RawMessage(conn.topic, conn.msgtype, int(t_ns), bytes(data))
+        except Exception as exc:
+            raise BagError(f"bag {bagdir} is corrupted ({type(exc).__name__}: {exc})") from exc
+    finally:
+        reader.close()
+
+
+@dataclass
+class Recovery:
+    """What :func:`recover_raw` salvaged."""
+
+    messages: list[RawMessage]
+    complete: bool
+    error: str = ""
+
+
+def recover_raw(path: Path | str, topics: Sequence[str] | None = None) -> Recovery:
+    """Read every message in the complete chunks of a (possibly truncated) ``.mcap`` file.
+
+    Uses mcap's ``NonSeekingReader`` (reads records front to back, needs no
+    summary or footer). ``complete`` is False when the file ended early or a
+    record was corrupt; ``error`` then says what was found.
+
+    Raises
+    ------
+    BagError
+        If not even the MCAP header is readable.
+    """
+    from mcap.reader import NonSeekingReader
+
+    f = mcap_file(path)
+    out: list[RawMessage] = []
+    error = ""
+    with f.open("rb") as stream:
+        try:
+            reader = NonSeekingReader(stream, validate_crcs=True)
+            for schema, channel, message in reader.iter_messages(log_time_order=False):
+                if topics is not None and channel.topic not in topics:
+                    continue
+                name = schema.name if schema is not None else ""
+                out.append(RawMessage(channel.topic, name, int(message.log_time), bytes(message.data)))
+        except Exception as exc:  # mcap raises several types for a cut file
+            from mcap.exceptions import EndOfFile
+
+            if isinstance(exc, EndOfFile):
+                error = f"{f.name} ends inside a record after {len(out)} complete messages (truncated)"
+            else:
+                error = f"{f.name} is corrupt after {len(out)} complete messages ({type(exc).__name__}: {exc})"
+            if not out and "magic" in str(exc).lower() and stream.tell() <= 8:
+                raise BagError(f"{f} is not an MCAP file ({error})") from exc
+    out.sort(key=lambda m: m.timestamp_ns)
+    return Recovery(out, complete=not error, error=error)
+
+
+def read_raw(path: Path | str, topics: Sequence[str] | None = None, *, recover: bool = False) -> Recovery:
+    """All messages of a bag: via rosbags when intact, via :func:`recover_raw` when ``recover`` is set.
+
+    Raises
+    ------
+    BagError
+        If the bag is unreadable and ``recover`` is False.
+    """
+    try:
+        return Recovery(list(iter_raw(path, topics)), complete=True)
+    except BagError:
+        if not recover:
+            raise
+    return recover_raw(path, topics)
+
+
+def topic_counts(messages: Sequence[RawMessage]) -> dict[str, int]:
+    """Number of messages per topic."""
+    counts: dict[str, int] = {}
+    for m in messages:
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    return counts

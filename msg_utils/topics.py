@@ -1,0 +1,35 @@
+"""The topics of the node suite: names and message types (one table, used by nodes and bags)."""
+
+from __future__ import annotations
+
+JOINT_STATES = "/joint_states"
+JOINT_COMMANDS = "/joint_commands"
+GROUND_TRUTH = "/plant/ground_truth"
+OBSERVER_STATE = "/observer/state"
+ESTIMATE = "/estimator/estimate"
+DIAGNOSTICS = "/diagnostics"
+CLOCK = "/clock"
+
+JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
+ARRAY_TYPE = "std_msgs/msg/Float64MultiArray"
+DIAGNOSTIC_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+
+#: topic -> ROS 2 message type name of every topic of a run.
+TOPIC_TYPES: dict[str, str] = {
+    JOINT_STATES: JOINT_STATE_TYPE,
+    JOINT_COMMANDS: ARRAY_TYPE,
+    GROUND_TRUTH: ARRAY_TYPE,
+    OBSERVER_STATE: ARRAY_TYPE,
+    ESTIMATE: ARRAY_TYPE,
+    DIAGNOSTICS: DIAGNOSTIC_TYPE,
+    CLOCK: CLOCK_TYPE,
+}
+
+
+def message_class(msgtype: str) -> type:
+    """The rclpy message class of ``"pkg/msg/Name"``."""
+    import importlib
+
+    pkg, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)  # type: ignore[no-any-return]
