@@ -53,8 +53,12 @@ def comparison_table(title: str, rows: Sequence[Comparison]) -> Any:
     return table
 
 
-def print_design(name: str, result: Mapping[str, Any]) -> None:
-    """Print a design result (matrices as aligned arrays)."""
+def print_design(name: str, result: Mapping[str, Any] | Sequence[Mapping[str, Any]]) -> None:
+    """Print a design result (matrices as aligned arrays); a list of results is printed one by one."""
+    if not isinstance(result, Mapping):
+        for i, item in enumerate(result):
+            print_design(f"{name} [{i + 1}/{len(result)}]", item)
+        return
     console = wide_console()
     console.rule(f"design: {name}")
     for key, value in result.items():

@@ -70,7 +70,8 @@ class CliOption:
     help: str
 
 
-DesignFn = Callable[[Mapping[str, Any]], dict[str, Any]]
+#: A design step returns one JSON-able mapping, or a list of them (one per case, e.g. Example 4.1).
+DesignFn = Callable[[Mapping[str, Any]], dict[str, Any] | list[dict[str, Any]]]
 SimulateFn = Callable[[Mapping[str, Any], Path], ScenarioResult]
 RunFn = Callable[..., ScenarioResult]
 
