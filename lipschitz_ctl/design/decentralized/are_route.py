@@ -446,3 +446,33 @@ def largest_alpha_are(
         else:
             hi = mid
     return lo
+
+
+def prefeedback_gains(
+    sub: Subsystem, controller_poles: Sequence[complex], observer_poles: Sequence[complex]
+) -> tuple[FloatArray, FloatArray]:
+    """Pre-feedback gains K̄ᵢ, L̄ᵢ of Remark 3.7 by pole placement (python-control ``place``).
+
+    Returns K̄ᵢ with eig(Aᵢ − BᵢK̄ᵢ) = ``controller_poles`` and L̄ᵢ with
+    eig(Aᵢ − L̄ᵢCᵢ) = ``observer_poles``.
+
+    Raises
+    ------
+    ValidationError
+        Wrong number of poles, poles not in the open left half plane, or a
+        placement python-control refuses (e.g. a pole repeated more than rank B times).
+    """
+    import control
+
+    for name, poles in (("controller_poles", controller_poles), ("observer_poles", observer_poles)):
+        p = np.asarray(poles, dtype=complex)
+        if p.shape != (sub.n,):
+            raise ValidationError(f"{name} must list {sub.n} poles, got {p.size}")
+        if np.any(p.real >= 0):
+            raise ValidationError(f"Remark 3.7 needs Hurwitz pre-feedback: {name} {p.tolist()} has Re >= 0")
+    try:
+        Kb = np.asarray(control.place(sub.A, sub.B, list(controller_poles)), dtype=float)
+        Lb = np.asarray(control.place(sub.A.T, sub.C.T, list(observer_poles)), dtype=float).T
+    except ValueError as exc:
+        raise ValidationError(f"pre-feedback pole placement failed: {exc}") from exc
+    return Kb, Lb
