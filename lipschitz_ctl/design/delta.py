@@ -119,7 +119,7 @@ def _refine(M: FloatArray, N: FloatArray, lo: float, hi: float) -> tuple[float, 
         lambda w: sigma_min(M, N, w),
         bounds=(lo, hi),
         method="bounded",
-        options={"xatol": 1e-12 * max(1.0, abs(hi)), "maxiter": 200},
+        options={"xatol": 1e-7 * max(1.0, abs(hi)), "maxiter": 200},
     )
     cand = [(float(res.fun), float(res.x)), (sigma_min(M, N, lo), lo), (sigma_min(M, N, hi), hi)]
     return min(cand)
