@@ -20,7 +20,9 @@ sim:
   t_final: 30.0               # thesis: 16 s at 4 N m + 14 s at 3 N m
   substeps: 4                 # RK4 sub-steps per control period (0.5 ms)
   x0: [0.0, 0.0, 0.0, 0.0]    # [q1, q2, qd1, qd2]
-  compare_no_adaptation: true # also run with Gamma_1 = 0 to show the estimator matters
+  compare_no_adaptation: true # also run with Gamma_1 = 0 and with fast_gamma1 to show what the estimator does
+  # ours: faster d adaptation (the printed Gamma_1 cannot follow d(t) at ~20 rad/s)
+  fast_gamma1: [20.0, 20.0, 10000.0, 100000.0, 5.0, 10.0]
   phase1_window: [12.0, 16.0] # where the elbow speed / d amplitude of phase 1 are averaged, s
   phase2_window: [26.0, 30.0]
 trajectory:

@@ -378,7 +378,7 @@ class BaseLinkEstimator:
         t0 = self.window.t0
         tau = tt - t0
         th = self.theta
-        i0, i1, d0, d1, fv, fc = (float(v) for v in th)
+        i0, i1, d0, d1, fv, fc = th.tolist()
         # theta^*_hat = Lambda theta_hat (5.80), phi^*_hat = dLambda/dt theta_hat (5.81), orders (1, 1, 0, 0)
         est = BaseLinkEstimate(
             t=tt,

@@ -123,11 +123,16 @@ class ArmSimulator:
             If ``tau_cmd`` is not two finite numbers or ``dt`` is not > 0
             (raised before the state changes).
         """
-        tau = as_vector("tau_cmd", tau_cmd, size=2)
+        try:
+            c1, c2 = (float(v) for v in tau_cmd)
+        except (TypeError, ValueError):
+            c1, c2 = (float(v) for v in as_vector("tau_cmd", tau_cmd, size=2))  # raises the precise error
+        if not (math.isfinite(c1) and math.isfinite(c2)):
+            raise ValidationError(f"tau_cmd must be finite, got {[c1, c2]}")
         h_total = positive("dt", dt)
         lim1, lim2 = self.params.tau_max
-        t1 = min(max(float(tau[0]), -lim1), lim1)
-        t2 = min(max(float(tau[1]), -lim2), lim2)
+        t1 = min(max(c1, -lim1), lim1)
+        t2 = min(max(c2, -lim2), lim2)
         q1, q2, v1, v2 = self._integrate(self._x, t1, t2, h_total)
         if not all(math.isfinite(v) for v in (q1, q2, v1, v2)):
             raise ValidationError(f"arm state became non-finite after a step of {h_total} s with torque {[t1, t2]}")

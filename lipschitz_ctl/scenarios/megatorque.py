@@ -1,0 +1,319 @@
+"""Sec. 5.2.3 offline: the NSK Megatorque base link with time-varying I(t) and d(t).
+
+The elbow is driven open-loop by a constant torque (4 N m for 16 s, then 3 N m)
+and the base tracks q_d1 = 0.5 sin(pi t) with the adaptive controller (5.79) +
+(5.97) and the projected-gradient estimator (5.93)/(5.96), or with the ideal
+non-adaptive controller (5.107)/(5.109). Control period 2 ms.
+
+Per-tick order (the contract the ROS lockstep loop mirrors exactly). At tick k,
+t_k = k dt:
+
+1. ``q_k, qd_k = sim.measure()`` - quantized positions and drive velocities;
+2. ``est_k = estimator.step(t_k, dt, q_k[0], qd_k[0])`` - the estimate at t_k
+   (window reset (5.96) first if t_k starts a window), then theta_hat is
+   advanced to t_k + dt;
+3. ``tau1_k = controller.step(t_k, dt, q_k[0], qd_k[0], est_k)`` (the ideal
+   controller instead: ``ideal.step(t_k, dt, q_k[0], qd_k[0], q_k[1], qd_k[1],
+   tau2_k)``), ``tau2_k = elbow(t_k)``;
+4. ``sim.step([tau1_k, tau2_k], dt)`` - saturated, held for dt.
+
+The controller uses the drive's velocity, as the real experiment did; there is
+no observer in the loop. The tracking error reported is the true
+e1 = q1 - q_d1 at t_k (it differs from the measured one by at most one resolver
+count, 4e-5 rad).
+
+Besides the thesis's two runs, the scenario repeats the adaptive run with the
+estimator frozen (Gamma_1 = 0) and with a faster disturbance adaptation
+(``sim.fast_gamma1``), so the metrics show what the estimator contributes.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..config import get
+from ..controllers.mechanical import (
+    AdaptiveBaseController,
+    BaseLinkEstimator,
+    DesiredTrajectory,
+    ElbowTorqueSchedule,
+    IdealBaseController,
+)
+from ..errors import ConfigError
+from ..models.megatorque import MegatorqueParams, base_link_disturbance, base_link_inertia
+from ..models.megatorque_sim import ArmSimulator
+from . import plotting
+from .base import Comparison, Scenario, ScenarioResult, ros_run
+
+FloatArray = NDArray[np.float64]
+NAME = "megatorque"
+Kind = Literal["adaptive", "ideal"]
+
+__all__ = ["SCENARIOS", "ClosedLoopTrace", "run_closed_loop", "simulate", "tracking_metrics"]
+
+
+@dataclass
+class ClosedLoopTrace:
+    """Everything one offline run recorded at the ticks t_k (arrays of length N)."""
+
+    t: FloatArray
+    q: FloatArray  # true positions (N, 2)
+    qd: FloatArray  # true velocities (N, 2)
+    q_meas: FloatArray  # quantized positions (N, 2)
+    qd_meas: FloatArray  # drive velocities (N, 2)
+    qd1_desired: FloatArray  # q_d1(t_k)
+    tau_cmd: FloatArray  # commanded torques (N, 2)
+    tau_applied: FloatArray  # saturated torques (N, 2)
+    I_true: FloatArray  # (5.103)
+    d_true: FloatArray  # (5.104) with tau2_k
+    theta_hat: FloatArray | None  # (N, 6) coefficients, adaptive only
+    theta_star: FloatArray | None  # (N, 4) [I_hat, d_hat, fv_hat, fc_hat]
+    resets: int = 0
+    retractions: int = 0
+
+    @property
+    def e1(self) -> FloatArray:
+        """True tracking error q1 - q_d1 (rad)."""
+        return self.q[:, 0] - self.qd1_desired
+
+
+def _ticks(cfg: Mapping[str, Any]) -> tuple[float, int]:
+    dt = float(get(cfg, "drive.control_period"))
+    t_final = float(get(cfg, "sim.t_final"))
+    if not dt > 0 or not t_final > 0:
+        raise ConfigError(f"need drive.control_period > 0 and sim.t_final > 0, got {dt} and {t_final}")
+    return dt, round(t_final / dt)
+
+
+def run_closed_loop(cfg: Mapping[str, Any], kind: Kind = "adaptive") -> ClosedLoopTrace:
+    """Run the 2-ms loop of the module docstring offline for ``sim.t_final`` seconds.
+
+    Parameters
+    ----------
+    cfg
+        The whole megatorque configuration (``config/megatorque.yaml``).
+    kind
+        ``"adaptive"`` ((5.79) + (5.93)) or ``"ideal"`` ((5.107)).
+    """
+    params = MegatorqueParams.from_config(cfg)
+    sim = ArmSimulator.from_config(cfg)
+    traj = DesiredTrajectory.from_config(cfg)
+    elbow = ElbowTorqueSchedule.from_config(cfg)
+    dt, n = _ticks(cfg)
+    estimator = BaseLinkEstimator.from_config(cfg) if kind == "adaptive" else None
+    adaptive = AdaptiveBaseController.from_config(cfg) if kind == "adaptive" else None
+    ideal = IdealBaseController.from_config(cfg) if kind == "ideal" else None
+    if kind not in ("adaptive", "ideal"):
+        raise ConfigError(f"controller kind must be 'adaptive' or 'ideal', got {kind!r}")
+
+    t = np.arange(n, dtype=float) * dt
+    x = np.zeros((n, 4))
+    qm = np.zeros((n, 2))
+    vm = np.zeros((n, 2))
+    tau = np.zeros((n, 2))
+    th = np.zeros((n, 6)) if estimator is not None else None
+    ts = np.zeros((n, 4)) if estimator is not None else None
+    lim1, lim2 = params.tau_max
+    for k in range(n):
+        tk = float(t[k])
+        x[k] = sim.state  # true state at t_k
+        q, v = sim.measure()  # (1)
+        qm[k] = q
+        vm[k] = v
+        tau2 = elbow(tk)
+        if estimator is not None and adaptive is not None and th is not None and ts is not None:
+            est = estimator.step(tk, dt, q[0], v[0])  # (2)
+            tau1 = adaptive.step(tk, dt, q[0], v[0], est)  # (3)
+            th[k] = est.theta_hat
+            ts[k] = est.theta_star
+        else:
+            assert ideal is not None
+            tau1 = ideal.step(tk, dt, q[0], v[0], q[1], v[1], tau2)  # (3)
+        tau[k, 0] = tau1
+        tau[k, 1] = tau2
+        sim.step((tau1, tau2), dt)  # (4)
+    applied = np.column_stack([np.clip(tau[:, 0], -lim1, lim1), np.clip(tau[:, 1], -lim2, lim2)])
+    qd_des = traj.amplitude * np.sin(traj.omega * t)
+    return ClosedLoopTrace(
+        t=t,
+        q=x[:, :2].copy(),
+        qd=x[:, 2:].copy(),
+        q_meas=qm,
+        qd_meas=vm,
+        qd1_desired=qd_des,
+        tau_cmd=tau,
+        tau_applied=applied,
+        I_true=np.asarray(base_link_inertia(params, x[:, 1]), dtype=float),
+        d_true=np.asarray(base_link_disturbance(params, x[:, 1], x[:, 2], x[:, 3], applied[:, 1]), dtype=float),
+        theta_hat=th,
+        theta_star=ts,
+        resets=estimator.resets if estimator is not None else 0,
+        retractions=estimator.projection.retractions if estimator is not None else 0,
+    )
+
+
+def tracking_metrics(tr: ClosedLoopTrace, *, after: float = 2.0) -> dict[str, Any]:
+    """peak/RMS |e1| after ``after`` seconds, per-second peaks, torque peaks and saturation time."""
+    e = tr.e1
+    m = tr.t >= after - 1e-12
+    dt = float(tr.t[1] - tr.t[0]) if tr.t.size > 1 else 0.0
+    seconds = int(np.ceil(tr.t[-1] + dt - 1e-9))
+    per_second = [float(np.max(np.abs(e[(tr.t >= s - 1e-12) & (tr.t < s + 1 - 1e-12)]))) for s in range(seconds)]
+    sat = np.abs(tr.tau_cmd[:, 0]) > np.abs(tr.tau_applied[:, 0]) + 1e-12
+    return {
+        "peak_abs_e1": float(np.max(np.abs(e[m]))),
+        "rms_e1": float(np.sqrt(np.mean(e[m] ** 2))),
+        "peak_abs_e1_per_second": per_second,
+        "peak_abs_tau1": float(np.max(np.abs(tr.tau_cmd[m, 0]))),
+        "peak_abs_tau1_first_cycle": float(np.max(np.abs(tr.tau_cmd[~m, 0]))) if np.any(~m) else 0.0,
+        "tau1_saturated_time": float(np.count_nonzero(sat) * dt),
+        "rms_tau1": float(np.sqrt(np.mean(tr.tau_cmd[m, 0] ** 2))),
+    }
+
+
+def _window_mean(tr: ClosedLoopTrace, values: FloatArray, window: Any) -> tuple[float, NDArray[np.bool_]]:
+    a, b = (float(v) for v in window)
+    m = (tr.t >= a - 1e-12) & (tr.t <= b + 1e-12)
+    if not np.any(m):
+        raise ConfigError(f"averaging window [{a}, {b}] s holds no samples (run ends at {tr.t[-1]:.3f} s)")
+    return float(np.mean(values[m])), m
+
+
+def _with_gamma1(cfg: Mapping[str, Any], gamma1: Any) -> dict[str, Any]:
+    out = copy.deepcopy(dict(cfg))
+    out["estimator"]["gamma1"] = list(gamma1)
+    return out
+
+
+def _figures(cfg: Mapping[str, Any], ad: ClosedLoopTrace, ideal: ClosedLoopTrace, out: Path) -> list[Path]:
+    t = ad.t
+    assert ad.theta_hat is not None and ad.theta_star is not None
+    th, ts = ad.theta_hat, ad.theta_star
+    figs = []
+    figs.append(plotting.stack_plot(out / "fig5_9_inertia_disturbance.png", t, [
+        ("I(t) [kg m^2]", "", [("I(t) (5.103)", ad.I_true, "-")]),
+        ("d(t) [N m]", "", [("d(t) (5.104)", ad.d_true, "-")]),
+    ], title="Fig. 5.9: time-varying inertia and disturbance of the base link"))
+    figs.append(plotting.stack_plot(out / "fig5_10_tracking_velocities.png", t, [
+        ("e1 [rad]", "", [("e1 = q1 - qd1 (adaptive)", ad.e1, "-")]),
+        ("velocity [rad/s]", "", [("qd1 (base)", ad.qd[:, 0], "-"), ("qd2 (elbow)", ad.qd[:, 1], "-")]),
+    ], title="Fig. 5.10: base tracking error and joint velocities (adaptive controller)"))
+    figs.append(plotting.stack_plot(out / "fig5_11_torques.png", t, [
+        ("tau1 [N m]", "", [("tau1 commanded", ad.tau_cmd[:, 0], "-"), ("tau1 applied", ad.tau_applied[:, 0], "--")]),
+        ("tau2 [N m]", "", [("tau2 (elbow)", ad.tau_applied[:, 1], "-")]),
+    ], title="Fig. 5.11: motor torques (adaptive controller)"))
+    figs.append(plotting.stack_plot(out / "fig5_12_disturbance_estimate.png", t, [
+        ("coefficients", "", [("d0_hat [N m]", th[:, 2], "-"), ("d1_hat [N m/s]", th[:, 3], "-")]),
+        ("d [N m]", "", [("d(t) true", ad.d_true, "-"), ("d_hat(t) = d0 + (t - t0) d1", ts[:, 1], "--")]),
+    ], title="Fig. 5.12: estimated disturbance"))
+    figs.append(plotting.stack_plot(out / "fig5_13_inertia_estimate.png", t, [
+        ("coefficients", "", [("I0_hat [kg m^2]", th[:, 0], "-"), ("I1_hat [kg m^2/s]", th[:, 1], "-")]),
+        ("I [kg m^2]", "", [("I(t) true", ad.I_true, "-"), ("I_hat(t) = I0 + (t - t0) I1", ts[:, 0], "--")]),
+    ], title="Fig. 5.13: estimated inertia"))
+    figs.append(plotting.stack_plot(out / "fig5_14_friction_estimates.png", t, [
+        ("fv_hat [N m s/rad]", "", [("fv_hat", th[:, 4], "-"),
+                                    ("fv1 true", np.full_like(t, float(get(cfg, "arm.fv1"))), ":")]),
+        ("fc_hat [N m]", "", [("fc_hat", th[:, 5], "-"),
+                              ("fc1 true", np.full_like(t, float(get(cfg, "arm.fc1"))), ":")]),
+    ], title="Fig. 5.14: estimated friction coefficients"))
+    figs.append(plotting.stack_plot(out / "fig5_15_ideal_controller.png", ideal.t, [
+        ("e1 [rad]", "", [("e1 (ideal (5.107))", ideal.e1, "-")]),
+        ("tau1 [N m]", "", [("tau1 commanded", ideal.tau_cmd[:, 0], "-")]),
+        ("tau2 [N m]", "", [("tau2 (elbow)", ideal.tau_applied[:, 1], "-")]),
+    ], title="Fig. 5.15: ideal non-adaptive controller"))
+    return figs
+
+
+def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
+    """Run Sec. 5.2.3 offline: adaptive, ideal, Gamma_1 = 0 and faster-adaptation runs; Figs. 5.9-5.15."""
+    params = MegatorqueParams.from_config(cfg)
+    ad = run_closed_loop(cfg, "adaptive")
+    ideal = run_closed_loop(cfg, "ideal")
+    metrics: dict[str, Any] = {"adaptive": tracking_metrics(ad), "ideal": tracking_metrics(ideal)}
+
+    after = ad.t >= 2.0 - 1e-12
+    metrics["I_mean"] = float(np.mean(ad.I_true[after]))
+    metrics["I_peak_to_peak"] = float(np.ptp(ad.I_true[after]))
+    w1 = get(cfg, "sim.phase1_window")
+    w2 = get(cfg, "sim.phase2_window")
+    speed1, m1 = _window_mean(ad, ad.qd[:, 1], w1)
+    speed2, m2 = _window_mean(ad, ad.qd[:, 1], w2)
+    metrics["d_amplitude"] = 0.5 * float(np.ptp(ad.d_true[m1]))
+    metrics["d_amplitude_phase2"] = 0.5 * float(np.ptp(ad.d_true[m2]))
+    metrics["elbow_speed_phase1"] = speed1
+    metrics["elbow_speed_phase2"] = speed2
+    metrics["elbow_peak_speed"] = float(np.max(np.abs(ad.qd_meas[:, 1])))
+    metrics["rated_max_speed"] = params.max_speed_rad
+    lower = np.asarray(get(cfg, "estimator.lower"), dtype=float)
+    upper = np.asarray(get(cfg, "estimator.upper"), dtype=float)
+    assert ad.theta_hat is not None and ad.theta_star is not None
+    metrics["estimates_in_box"] = bool(np.all((ad.theta_hat > lower) & (ad.theta_hat < upper)))
+    metrics["estimate_min"] = ad.theta_hat.min(axis=0).tolist()
+    metrics["estimate_max"] = ad.theta_hat.max(axis=0).tolist()
+    metrics["window_resets"] = ad.resets
+    metrics["projection_retractions"] = ad.retractions
+    metrics["I_hat_mean"] = float(np.mean(ad.theta_star[after, 0]))
+    metrics["d_hat_rms_error"] = float(np.sqrt(np.mean((ad.theta_star[after, 1] - ad.d_true[after]) ** 2)))
+    metrics["fc_hat_final"] = float(ad.theta_star[-1, 3])
+    metrics["fv_hat_final"] = float(ad.theta_star[-1, 2])
+
+    notes = []
+    if bool(get(cfg, "sim.compare_no_adaptation")):
+        n_coef = len(get(cfg, "estimator.gamma1"))
+        frozen = run_closed_loop(_with_gamma1(cfg, [0.0] * n_coef), "adaptive")
+        fast_gain = get(cfg, "sim.fast_gamma1")
+        fast = run_closed_loop(_with_gamma1(cfg, fast_gain), "adaptive")
+        metrics["no_adaptation"] = tracking_metrics(frozen)
+        fm = tracking_metrics(fast)
+        assert fast.theta_hat is not None
+        fm["gamma1"] = list(fast_gain)
+        fm["estimates_in_box"] = bool(np.all((fast.theta_hat > lower) & (fast.theta_hat < upper)))
+        fm["projection_retractions"] = fast.retractions
+        metrics["fast_adaptation"] = fm
+        base = metrics["no_adaptation"]
+        metrics["adaptation_effect"] = {
+            "printed_gains_rms_ratio": metrics["adaptive"]["rms_e1"] / base["rms_e1"],
+            "printed_gains_peak_ratio": metrics["adaptive"]["peak_abs_e1"] / base["peak_abs_e1"],
+            "fast_gains_rms_ratio": fm["rms_e1"] / base["rms_e1"],
+            "fast_gains_peak_ratio": fm["peak_abs_e1"] / base["peak_abs_e1"],
+        }
+        notes.append(
+            "ratios < 1 mean the estimator improves tracking over Gamma_1 = 0: "
+            f"printed Gamma_1 rms ratio {metrics['adaptation_effect']['printed_gains_rms_ratio']:.3f}, "
+            f"fast Gamma_1 {metrics['adaptation_effect']['fast_gains_rms_ratio']:.3f}"
+        )
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures = _figures(cfg, ad, ideal, out_dir)
+    comparison = [
+        Comparison("adaptive peak |e1| after 2 s [rad]", metrics["adaptive"]["peak_abs_e1"], 0.04,
+                   "thesis: < 0.04 rad (experiment); simulation has no unmodelled dynamics"),
+        Comparison("ideal peak |e1| after 2 s [rad]", metrics["ideal"]["peak_abs_e1"], None,
+                   "thesis: slightly smaller than adaptive"),
+        Comparison("I(t) mean [kg m^2]", metrics["I_mean"], 3.15, "(5.103)"),
+        Comparison("I(t) peak-to-peak [kg m^2]", metrics["I_peak_to_peak"], 0.11, "(5.103)"),
+        Comparison("d(t) amplitude, tau2 = 4 N m [N m]", metrics["d_amplitude"], 50.0, "half peak-to-peak (5.104)"),
+        Comparison("elbow speed, tau2 = 4 N m [rad/s]", metrics["elbow_speed_phase1"], 20.0, f"mean over {w1} s"),
+        Comparison("elbow speed, tau2 = 3 N m [rad/s]", metrics["elbow_speed_phase2"], 6.0, f"mean over {w2} s"),
+        Comparison("adaptive peak |tau1| after 2 s [N m]", metrics["adaptive"]["peak_abs_tau1"], 240.0,
+                   "rated base torque (limit)"),
+    ]
+    return ScenarioResult(metrics=metrics, comparison=comparison, figures=figures, notes=notes)
+
+
+SCENARIOS = [
+    Scenario(
+        name=NAME,
+        summary="NSK Megatorque base link, time-varying I(t), d(t): adaptive (5.79) vs ideal (5.107) (Figs. 5.9-5.15)",
+        section="Sec. 5.2.3",
+        simulate=simulate,
+        run=ros_run(NAME),
+    )
+]
