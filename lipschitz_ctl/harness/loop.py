@@ -85,9 +85,13 @@ class Loop:
                     "plant", {**common, "duration_s": float(self.opts.seconds), "autostart": False}
                 )
             )
-            self.nodes["observer"] = ObserverNode(**kw, parameter_overrides=self._params("observer", common))
+            self.nodes["observer"] = ObserverNode(
+                **kw, keep_log=True, parameter_overrides=self._params("observer", common)
+            )
             if self.wiring.has_estimator:
-                self.nodes["estimator"] = EstimatorNode(**kw, parameter_overrides=self._params("estimator", common))
+                self.nodes["estimator"] = EstimatorNode(
+                    **kw, keep_log=True, parameter_overrides=self._params("estimator", common)
+                )
             self.nodes["controller"] = ControllerNode(**kw, parameter_overrides=self._params("controller", common))
             if self.opts.record:
                 name = self.opts.bag_name or default_bag_name(f"{self.scenario}-{self.opts.mode}")

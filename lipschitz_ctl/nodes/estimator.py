@@ -22,7 +22,8 @@ from .sample_consumer import SampleConsumer
 class EstimatorNode(SampleConsumer):
     """Runs the scenario's estimator ``step()`` once per joint state."""
 
-    def __init__(self, *, cfg: Mapping[str, Any] | None = None, node_name: str = "estimator", **kwargs: Any) -> None:
+    def __init__(self, *, cfg: Mapping[str, Any] | None = None, node_name: str = "estimator",
+                 keep_log: bool = False, **kwargs: Any) -> None:
         from std_msgs.msg import Float64MultiArray
 
         super().__init__(node_name, cfg=cfg, **kwargs)
@@ -32,7 +33,8 @@ class EstimatorNode(SampleConsumer):
         self.estimator = est
         self.pub = self.create_publisher(Float64MultiArray, ESTIMATE, self.qos(ESTIMATE))
         self.published = 0
-        self.history: list[tuple[float, Any]] = []
+        self.keep_log = keep_log
+        self.history: list[tuple[float, Any]] = []  # (stamp, values) when keep_log (harness runs)
         self.rejected = 0
 
     def on_sample(self, t: float, sample: JointSample) -> None:
@@ -44,4 +46,5 @@ class EstimatorNode(SampleConsumer):
             return
         self.pub.publish(make_array(self.estimator.labels, values, sample.stamp))
         self.published += 1
-        self.history.append((sample.stamp, values))
+        if self.keep_log:
+            self.history.append((sample.stamp, values))

@@ -30,7 +30,8 @@ OBSERVER_PARAMS = (
 class ObserverNode(SampleConsumer):
     """Runs the scenario's observer ``step()`` once per joint state."""
 
-    def __init__(self, *, cfg: Mapping[str, Any] | None = None, node_name: str = "observer", **kwargs: Any) -> None:
+    def __init__(self, *, cfg: Mapping[str, Any] | None = None, node_name: str = "observer",
+                 keep_log: bool = False, **kwargs: Any) -> None:
         from std_msgs.msg import Float64MultiArray
 
         super().__init__(node_name, cfg=cfg, extra_params=OBSERVER_PARAMS, **kwargs)
@@ -47,7 +48,8 @@ class ObserverNode(SampleConsumer):
             self.observer = make_observer(self.scenario, self.cfg)
         self.pub = self.create_publisher(Float64MultiArray, OBSERVER_STATE, self.qos(OBSERVER_STATE))
         self.published = 0
-        self.history: list[tuple[float, Any]] = []
+        self.keep_log = keep_log
+        self.history: list[tuple[float, Any]] = []  # (stamp, values) when keep_log (harness runs)
 
     def on_sample(self, t: float, sample: JointSample) -> None:
         try:
@@ -57,4 +59,5 @@ class ObserverNode(SampleConsumer):
             return
         self.pub.publish(make_array(self.observer.labels, values, sample.stamp))
         self.published += 1
-        self.history.append((sample.stamp, values))
+        if self.keep_log:
+            self.history.append((sample.stamp, values))

@@ -288,7 +288,8 @@ class PlantNode(SuiteNode):
         return reading
 
     def _done(self) -> bool:
-        return self.n_ticks is not None and self.k >= self.n_ticks
+        """True once the command for the last sample (k = N − 1, N = duration/dt) is in: stop, do not integrate."""
+        return self.n_ticks is not None and self.k + 1 >= self.n_ticks
 
     # --------------------------------------------------------------------- lockstep
     def _lockstep_advance(self) -> None:
