@@ -96,6 +96,9 @@ class Scenario:
         ``run(cfg, out_dir, *, mode, seconds, bag_dir) -> ScenarioResult`` over ROS, or ``None``.
     options
         Extra CLI flags mapping to configuration keys.
+    report_variants
+        ``(label, overrides)`` pairs: ``lipschitz-ctl report`` simulates each
+        (e.g. the five parameter sets of Example 5.1); empty means one run.
     """
 
     name: str
@@ -105,6 +108,7 @@ class Scenario:
     simulate: SimulateFn | None = None
     run: RunFn | None = None
     options: Sequence[CliOption] = ()
+    report_variants: Sequence[tuple[str, Sequence[str]]] = ()
 
 
 def to_jsonable(value: Any) -> Any:
