@@ -51,7 +51,7 @@ def test_unknown_override_key(capsys: pytest.CaptureFixture[str]) -> None:
 def test_parse_override_values() -> None:
     assert parse_override("a.b=[1, 2]") == (["a", "b"], [1, 2])
     assert parse_override("x=0.5") == (["x"], 0.5)
-    with pytest.raises(ConfigError, match="dotted.key=value"):
+    with pytest.raises(ConfigError, match=r"dotted\.key=value"):
         parse_override("novalue")
     with pytest.raises(ConfigError, match="empty key"):
         parse_override("a..b=1")

@@ -210,9 +210,7 @@ def simulate_loop(
         us[k] = u
         if k == steps:
             break
-        u_held = u
-
-        def f(tt: float, xx: FloatArray) -> FloatArray:
+        def f(tt: float, xx: FloatArray, u_held: FloatArray = u) -> FloatArray:
             return model.rhs(tt, xx, u_held)
 
         for j in range(plant_substeps):
