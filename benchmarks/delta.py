@@ -27,14 +27,14 @@ def run(quick: bool = False) -> BenchResult:
     rng = np.random.default_rng(7)
     rows = []
     summary: dict[str, float] = {}
-    for n in (4, 20, 100):
+    for n in (4, 12, 20) if quick else (4, 20, 100):
         M = rng.standard_normal((n, n)) - 0.5 * np.eye(n)
         N = 0.3 * rng.standard_normal((2, n))
         ls = delta_details(M, N, tol=1e-10)
         t_ls = best_time(lambda M=M, N=N: delta_details(M, N, tol=1e-10), repeat=3 if quick else 7)
         t_bi = best_time(lambda M=M, N=N: delta_details(M, N, tol=1e-10, method="bisection"), repeat=1 if quick
                          else 3)
-        ref = dense_reference(M, N, 1500 if quick else 4000)
+        ref = dense_reference(M, N, 400 if quick else 4000)
         rows.append([n, ls.delta, abs(ls.delta - ref) / ref, ls.hamiltonian_solves, t_ls * 1e3, t_bi * 1e3,
                      t_bi / t_ls])
         summary[f"delta_n{n}_ms"] = t_ls * 1e3
