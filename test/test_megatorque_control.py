@@ -1,0 +1,199 @@
+"""Base-link regressor (5.85)-(5.87), estimator (5.93)/(5.96), controllers (5.79)/(5.97), (5.107)/(5.109)."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from lipschitz_ctl.config import load_scenario_config
+from lipschitz_ctl.controllers.mechanical import (
+    AdaptiveBaseController,
+    BaseLinkEstimator,
+    DesiredTrajectory,
+    ElbowTorqueSchedule,
+    IdealBaseController,
+    base_link_regressor,
+    tracking_signals,
+)
+from lipschitz_ctl.errors import AssumptionError, ConfigError, ValidationError
+from lipschitz_ctl.models.megatorque import MegatorqueParams, arm_dynamics, base_link_inertia
+
+CFG = load_scenario_config("megatorque")
+VS = float(CFG["adaptive"]["sign_smoothing"])
+
+
+def test_trajectory_and_elbow_schedule() -> None:
+    traj = DesiredTrajectory.from_config(CFG)
+    for t in (0.0, 0.3, 1.7):
+        q, v, a = traj(t)
+        h = 1e-5
+        assert q == pytest.approx(0.5 * math.sin(math.pi * t))
+        assert v == pytest.approx((traj(t + h)[0] - traj(t - h)[0]) / (2 * h), rel=1e-7, abs=1e-9)
+        assert a == pytest.approx((traj(t + h)[1] - traj(t - h)[1]) / (2 * h), rel=1e-6, abs=1e-7)
+    elbow = ElbowTorqueSchedule.from_config(CFG)
+    assert [elbow(t) for t in (0.0, 15.998, 16.0, 29.9)] == [4.0, 4.0, 3.0, 3.0]
+    with pytest.raises(ValidationError, match="len\\(switch_times\\) = len\\(torques\\) - 1"):
+        ElbowTorqueSchedule((4.0, 3.0), (1.0, 2.0))
+
+
+def test_regressor_closed_form_equals_Y1_Lambda_plus_Y2_Lambda_dot(rng: np.random.Generator) -> None:
+    est = BaseLinkEstimator.from_config(CFG)
+    traj = est.trajectory
+    for _ in range(10):
+        t0 = 0.1 * rng.integers(0, 100)
+        t = t0 + 0.1 * rng.uniform()
+        q1, qd1 = rng.normal(), rng.normal()
+        sig = tracking_signals(traj, 50.0, t, q1, qd1)
+        y_mat = est.regressor(t, t0, sig, qd1)
+        y_closed = base_link_regressor(t - t0, qd1, sig.qr_dot, sig.qr_ddot, VS)
+        np.testing.assert_allclose(y_closed, y_mat, rtol=1e-13, atol=1e-14)
+
+
+def test_regressor_reproduces_the_model_with_finite_differences(rng: np.random.Generator) -> None:
+    # Y theta must equal I(t) qr_dd + dI/dt (qd + qr_d)/2 - d(t) + fv qd + fc sgn(qd) with I(t), d(t)
+    # the window polynomials and dI/dt taken by finite differences of I(t) (Property P5.4).
+    for _ in range(10):
+        theta = rng.normal(size=6)
+        t0, t = 0.3, 0.3 + 0.1 * rng.uniform()
+        qd1, qr_d, qr_dd = rng.normal(size=3)
+        def inertia(s: float, theta: np.ndarray = theta, t0: float = t0) -> float:
+            return float(theta[0] + (s - t0) * theta[1])
+
+        dist = theta[2] + (t - t0) * theta[3]
+        h = 1e-6
+        idot = (inertia(t + h) - inertia(t - h)) / (2 * h)
+        model = inertia(t) * qr_dd + idot * 0.5 * (qd1 + qr_d) - dist + theta[4] * qd1 + theta[5] * math.tanh(qd1 / VS)
+        y = base_link_regressor(t - t0, qd1, qr_d, qr_dd, VS)
+        assert y @ theta == pytest.approx(model, rel=1e-8, abs=1e-8)
+
+
+def test_estimator_resets_keep_estimate_continuous(rng: np.random.Generator) -> None:
+    est = BaseLinkEstimator.from_config(CFG)
+    dt = 0.002
+    prev = None
+    theta_before = est.theta.copy()
+    jumps = []
+    for k in range(400):
+        t = k * dt
+        q1 = 0.5 * math.sin(math.pi * t) + 1e-3 * rng.normal()
+        e = est.step(t, dt, q1, 0.5 * math.pi * math.cos(math.pi * t) + 0.02 * rng.normal())
+        if e.reset:
+            assert prev is not None
+            before = est.basis.Lambda(e.t0, prev) @ theta_before  # theta^*_hat(t_r^-) (5.54)
+            jumps.append(np.max(np.abs(e.theta_star - before)))
+        prev = e.t0
+        theta_before = est.theta.copy()
+    assert est.resets == 7 and len(jumps) == 7
+    assert est.projection.retractions == 0
+    assert max(jumps) < 1e-12
+
+
+def _one_dof(cfg: dict, seconds: float, plant: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """1-DOF base link with constant I, d, f_v, f_c (Remark 5.8), exact velocity, RK4."""
+    inertia, dist, fv, fc = plant
+    est = BaseLinkEstimator.from_config(cfg)
+    ctl = AdaptiveBaseController.from_config(cfg)
+    traj = DesiredTrajectory.from_config(cfg)
+    x = [0.0, 0.5 * math.pi]  # start on the trajectory
+    dt = 0.002
+    err = []
+    for k in range(round(seconds / dt)):
+        t = k * dt
+        e = est.step(t, dt, x[0], x[1])
+        tau = min(240.0, max(-240.0, ctl.step(t, dt, x[0], x[1], e)))
+        h = dt / 4
+
+        def acc(v: float, tau: float = tau) -> float:
+            return (tau + dist - fv * v - fc * math.tanh(v / 0.01)) / inertia
+
+        for _ in range(4):
+            k1 = acc(x[1])
+            k2 = acc(x[1] + h / 2 * k1)
+            k3 = acc(x[1] + h / 2 * k2)
+            k4 = acc(x[1] + h * k3)
+            x[0] += h * x[1] + h * h / 6 * (k1 + k2 + k3)
+            x[1] += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        err.append(x[0] - traj(t + dt)[0])
+    return np.array(err), est.theta
+
+
+def test_adaptation_matters_for_constant_parameters_remark_5_8() -> None:
+    plant = (3.0, 15.0, 0.3, 3.0)
+    frozen = copy.deepcopy(CFG)
+    frozen["estimator"]["gamma1"] = [0.0] * 6
+    e_ad, theta = _one_dof(CFG, 8.0, plant)
+    e_off, theta_off = _one_dof(frozen, 8.0, plant)
+    np.testing.assert_array_equal(theta_off, CFG["estimator"]["theta0"])
+    last = slice(-1000, None)  # the last 2 s
+    rms_ad = float(np.sqrt(np.mean(e_ad[last] ** 2)))
+    rms_off = float(np.sqrt(np.mean(e_off[last] ** 2)))
+    assert rms_ad < 0.8 * rms_off  # the estimator removes part of the constant disturbance's effect
+    assert abs(theta[2] + 0.1 * theta[3] - plant[1]) < 0.5 * plant[1]  # d_hat moved towards d = 15 N m
+
+
+def test_robust_term_5_97_is_continuous_at_eps0() -> None:
+    ctl = AdaptiveBaseController.from_config(CFG)
+    y1 = np.array([2.0, -1.0, 0.5, 1.0])
+    y2 = np.array([0.7, 0, 0, 0])
+    gain = 0.05 * np.linalg.norm(y1) + 16 * np.linalg.norm(y2) + 20
+    assert ctl.robust_term(y1, y2, 0.1) == pytest.approx(-gain)
+    assert ctl.robust_term(y1, y2, 0.1 - 1e-12) == pytest.approx(-gain, rel=1e-9)
+    assert ctl.robust_term(y1, y2, -0.05) == pytest.approx(0.5 * gain)
+    assert ctl.robust_term(y1, y2, 3.0) == pytest.approx(-gain)
+
+
+def test_ideal_controller_gives_the_error_dynamics_5_108(rng: np.random.Generator) -> None:
+    # Without friction the closed loop must satisfy e'' + 2 xi wn e' + wn^2 e = delta / I exactly (5.108).
+    p = MegatorqueParams(fv1=0.0, fc1=0.0, fv2=0.0, fc2=0.0)
+    ctl = IdealBaseController.from_config(CFG)
+    ctl.params = p
+    traj = DesiredTrajectory.from_config(CFG)
+    for _ in range(10):
+        t = rng.uniform(0, 30)
+        x = rng.uniform([-1, -3, -2, -20], [1, 3, 2, 20])
+        tau2 = 4.0
+        tau1 = ctl.step(t, 0.002, x[0], x[2], x[1], x[3], tau2)
+        qdd1 = arm_dynamics(p, x, [tau1, tau2])[2]
+        qd, qd_dot, qd_dd = traj(t)
+        e, e_dot, e_dd = x[0] - qd, x[2] - qd_dot, qdd1 - qd_dd
+        delta = -e_dot / (abs(e_dot) + 0.05) * ctl.mu(x[2], x[3])
+        lhs = e_dd + 2 * 1.0 * 35.0 * e_dot + 35.0**2 * e
+        assert lhs == pytest.approx(delta / float(base_link_inertia(p, x[1])), rel=1e-8, abs=1e-8)
+
+
+def test_bad_configuration_and_measurements() -> None:
+    cfg = copy.deepcopy(CFG)
+    cfg["estimator"]["theta0"] = [12.0, 0, 0, 0, 0, 0]
+    with pytest.raises(AssumptionError, match=r"\(5.90\).*outside the box \[1.0, 10.0\]"):
+        BaseLinkEstimator.from_config(cfg)
+    cfg = copy.deepcopy(CFG)
+    cfg["estimator"]["upper"][3] = -2000.0
+    with pytest.raises(ValidationError, match="upper > lower: entry 3"):
+        BaseLinkEstimator.from_config(cfg)
+    cfg = copy.deepcopy(CFG)
+    cfg["estimator"]["window"] = 0.0
+    with pytest.raises(ValidationError, match="window length T must be > 0"):
+        BaseLinkEstimator.from_config(cfg)
+    cfg = copy.deepcopy(CFG)
+    cfg["estimator"]["gamma1"][0] = -1.0
+    with pytest.raises(ValidationError, match="Gamma_1 must be >= 0"):
+        BaseLinkEstimator.from_config(cfg)
+    with pytest.raises(ConfigError, match="missing section 'adaptive'"):
+        AdaptiveBaseController.from_config({"trajectory": CFG["trajectory"]})
+    est = BaseLinkEstimator.from_config(CFG)
+    est.step(0.0, 0.002, 0.0, 0.0)
+    before = est.theta.copy()
+    with pytest.raises(ValidationError, match="measurement qd1 must be finite"):
+        est.step(0.002, 0.002, 0.0, float("nan"))
+    with pytest.raises(ValidationError, match="measurement q1 must be finite"):
+        est.step(0.002, 0.002, float("inf"), 0.0)
+    np.testing.assert_array_equal(est.theta, before)
+    ctl = AdaptiveBaseController.from_config(CFG)
+    with pytest.raises(ValidationError, match="measurement q1 must be finite"):
+        ctl.step(0.0, 0.002, float("nan"), 0.0, est.step(0.002, 0.002, 0.0, 0.0))
+    ideal = IdealBaseController.from_config(CFG)
+    with pytest.raises(ValidationError, match="measurement qd2 must be finite"):
+        ideal.step(0.0, 0.002, 0.0, 0.0, 0.0, float("nan"), 4.0)

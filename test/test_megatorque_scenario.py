@@ -1,0 +1,84 @@
+"""Sec. 5.2.3 offline: the full 30-s adaptive and ideal runs, and the scenario's outputs (short horizon)."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lipschitz_ctl.cli import main
+from lipschitz_ctl.config import load_scenario_config
+from lipschitz_ctl.scenarios import get_scenario
+from lipschitz_ctl.scenarios.megatorque import run_closed_loop, tracking_metrics
+
+CFG = load_scenario_config("megatorque")
+
+
+@pytest.fixture(scope="module")
+def full_runs():
+    return run_closed_loop(CFG, "adaptive"), run_closed_loop(CFG, "ideal")
+
+
+def test_full_experiment_meets_the_thesis_numbers(full_runs) -> None:
+    ad, ideal = full_runs
+    m_ad, m_id = tracking_metrics(ad), tracking_metrics(ideal)
+    assert m_ad["peak_abs_e1"] < 0.04  # thesis: < 0.04 rad after the first cycle
+    assert m_id["peak_abs_e1"] <= m_ad["peak_abs_e1"]  # ideal controller not worse
+    assert m_ad["peak_abs_tau1"] <= 240.0 and m_id["peak_abs_tau1"] <= 240.0
+    assert len(m_ad["peak_abs_e1_per_second"]) == 30
+    after = ad.t >= 2.0
+    assert np.mean(ad.I_true[after]) == pytest.approx(3.15, abs=0.01)
+    assert np.ptp(ad.I_true[after]) == pytest.approx(0.11, abs=0.005)
+    phase1 = (ad.t >= 12) & (ad.t < 16)
+    phase2 = ad.t >= 26
+    assert np.mean(ad.qd[phase1, 1]) == pytest.approx(20.0, rel=0.1)
+    assert np.mean(ad.qd[phase2, 1]) == pytest.approx(6.0, rel=0.1)
+    assert 0.5 * np.ptp(ad.d_true[phase1]) == pytest.approx(50.0, rel=0.25)
+    lower = np.array(CFG["estimator"]["lower"])
+    upper = np.array(CFG["estimator"]["upper"])
+    assert ad.theta_hat is not None
+    assert np.all((ad.theta_hat > lower) & (ad.theta_hat < upper))
+    # the tracking error drops once the elbow slows down (16 s onwards), as in the experiment
+    per_s = m_ad["peak_abs_e1_per_second"]
+    assert max(per_s[20:]) < max(per_s[2:16])
+
+
+def test_faster_adaptation_beats_frozen_estimator() -> None:
+    cfg = copy.deepcopy(CFG)
+    cfg["sim"]["t_final"] = 8.0
+    frozen = copy.deepcopy(cfg)
+    frozen["estimator"]["gamma1"] = [0.0] * 6
+    fast = copy.deepcopy(cfg)
+    fast["estimator"]["gamma1"] = CFG["sim"]["fast_gamma1"]
+    off = tracking_metrics(run_closed_loop(frozen, "adaptive"))
+    on = tracking_metrics(run_closed_loop(fast, "adaptive"))
+    assert on["rms_e1"] < 0.8 * off["rms_e1"]
+
+
+def test_simulate_writes_figures_and_metrics(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "mt"
+    rc = main([
+        "simulate", "megatorque", "--out", str(out), "--json",
+        "--set", "sim.t_final=3", "--set", "elbow.switch_times=[2.0]",
+        "--set", "sim.phase1_window=[1.0,2.0]", "--set", "sim.phase2_window=[2.5,3.0]",
+    ])
+    assert rc == 0
+    m = json.loads(capsys.readouterr().out)
+    for key in ("peak_abs_e1", "rms_e1", "peak_abs_e1_per_second", "peak_abs_tau1"):
+        assert key in m["adaptive"] and key in m["ideal"]
+    for key in ("I_mean", "I_peak_to_peak", "d_amplitude", "elbow_speed_phase1", "elbow_speed_phase2",
+                "estimates_in_box", "no_adaptation", "fast_adaptation", "adaptation_effect"):
+        assert key in m
+    assert m["estimates_in_box"] is True
+    assert len(m["adaptive"]["peak_abs_e1_per_second"]) == 3
+    pngs = sorted(p.name for p in out.glob("fig5_*.png"))
+    assert len(pngs) == 7 and pngs[0].startswith("fig5_10") and pngs[-1].startswith("fig5_9")
+    assert (out / "comparison.json").is_file()
+
+
+def test_registered_with_ros_run() -> None:
+    sc = get_scenario("megatorque")
+    assert sc.simulate is not None and sc.run is not None

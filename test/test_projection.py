@@ -1,0 +1,91 @@
+"""Smooth projection (5.90)-(5.92) and the projected gradient law (5.93)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lipschitz_ctl.errors import AssumptionError, ValidationError
+from lipschitz_ctl.estimation.projection import SmoothProjection
+
+LOWER = [1.0, -10.0, -100.0, -2000.0, -1.0, -10.0]
+UPPER = [10.0, 10.0, 100.0, 2000.0, 1.0, 10.0]
+
+
+def _proj(q: float = 8.0, eps: float = 0.1) -> SmoothProjection:
+    return SmoothProjection.from_bounds(LOWER, UPPER, q=q, eps=eps)
+
+
+def test_value_and_gradient_match_definition(rng: np.random.Generator) -> None:
+    pr = _proj(q=4.0)
+    th = pr.rho + 0.6 * pr.sigma * rng.uniform(-1, 1, size=6)
+    z = (th - pr.rho) / pr.sigma
+    assert pr.value(th) == pytest.approx((2 / 0.1) * (np.sum(np.abs(z) ** 4) - 1 + 0.1), rel=1e-13)
+    h = 1e-6 * pr.sigma
+    fd = np.array([(pr.value(th + h[i] * np.eye(6)[i]) - pr.value(th - h[i] * np.eye(6)[i])) / (2 * h[i])
+                   for i in range(6)])
+    np.testing.assert_allclose(pr.gradient(th), fd, rtol=1e-6)
+
+
+def test_projection_cases_of_5_92(rng: np.random.Generator) -> None:
+    pr = _proj()
+    inside = pr.rho.copy()
+    y = rng.normal(size=6)
+    np.testing.assert_array_equal(pr.project(inside, y), y)  # P < 0
+    # a point in the boundary layer 0 < P < 1 along axis 2 (d0)
+    th = pr.rho.copy()
+    th[2] = pr.rho[2] + pr.sigma[2] * (1 - 0.07) ** (1 / pr.q)  # sum |z|^q = 0.93 -> P = 0.6
+    p_val = pr.value(th)
+    assert p_val == pytest.approx(0.6, rel=1e-9)
+    g = pr.gradient(th)
+    outward = g / np.linalg.norm(g) + 0.3 * rng.normal(size=6)
+    if g @ outward <= 0:
+        outward = -outward
+    out = pr.project(th, outward)
+    assert g @ out == pytest.approx((1 - p_val) * (g @ outward), rel=1e-10)  # normal part scaled by 1 - P
+    tangential = outward - (g @ outward) / (g @ g) * g
+    np.testing.assert_allclose(out - (g @ out) / (g @ g) * g, tangential, atol=1e-12)
+    np.testing.assert_array_equal(pr.project(th, -outward), -outward)  # inward: unchanged
+
+
+def test_projection_does_not_increase_parameter_error_5_94(rng: np.random.Generator) -> None:
+    # (theta_hat - theta)^T (Proj(theta_hat, y) - y) <= 0 for every theta with P(theta) <= 0 (5.94).
+    pr = _proj(q=6.0)
+    for _ in range(300):
+        th_hat = pr.rho + pr.sigma * rng.uniform(-0.99, 0.99, size=6)
+        if pr.value(th_hat) > 1:
+            continue
+        th_true = pr.rho + 0.5 * pr.sigma * rng.uniform(-1, 1, size=6) * 0.5
+        assert pr.value(th_true) <= 0
+        y = rng.normal(size=6) * pr.sigma
+        assert (th_hat - th_true) @ (pr.project(th_hat, y) - y) <= 1e-9 * np.linalg.norm(y) * np.linalg.norm(pr.sigma)
+
+
+def test_projected_gradient_keeps_estimate_in_box() -> None:
+    pr = _proj()
+    gamma = np.array([20.0, 20.0, 100.0, 1000.0, 5.0, 10.0])
+    th = pr.check_initial([3.4, 0, 0, 0, 0, 0])
+    push = np.array([5.0, 2.0, 3.0, 10.0, 1.0, 1.0])  # constant outward drive
+    values = []
+    for _ in range(3000):
+        th = pr.step(th, gamma, push, 0.002)
+        values.append(pr.value(th))
+    assert pr.in_box(th)
+    assert max(values) <= 1.0 + 1e-9
+    assert max(values) > 0.9  # it did reach the boundary layer
+
+
+def test_bad_boxes_and_initial_estimates() -> None:
+    with pytest.raises(ValidationError, match=r"\(5.90\) needs sigma_i > 0: sigma\[1\] = 0"):
+        SmoothProjection([0.0, 0.0], [1.0, 0.0])
+    with pytest.raises(ValidationError, match=r"upper > lower: entry 0 has lower 2.0 >= upper 1.0"):
+        SmoothProjection.from_bounds([2.0], [1.0])
+    with pytest.raises(ValidationError, match="q >= 2"):
+        SmoothProjection([0.0], [1.0], q=1.5)
+    with pytest.raises(ValidationError, match="0 < eps < 1"):
+        SmoothProjection([0.0], [1.0], eps=1.0)
+    pr = _proj()
+    with pytest.raises(AssumptionError, match=r"\(5.90\) violated: initial estimate entry 0 = 12.0 is outside"):
+        pr.check_initial([12.0, 0, 0, 0, 0, 0])
+    with pytest.raises(AssumptionError, match=r"\(5.91\) violated: initial estimate has P\(theta0\)"):
+        pr.check_initial([9.99, 0, 0, 0, 0, 0])  # inside the box, outside {P <= 1}
