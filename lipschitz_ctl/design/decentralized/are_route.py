@@ -75,16 +75,17 @@ class AreTuning:
         return not (self.eps1 == 1.0 and self.eps2 == 1.0 and self.eps3 == 1.0)
 
     def validated(self, i: int, sub: Subsystem) -> AreTuning:
-        """A copy with checked numbers and pre-feedback shapes."""
+        """A copy with checked numbers and pre-feedback shapes (``i`` 0-based, messages 1-based)."""
+        j = i + 1
         for name in ("eta", "eta_tilde", "eps", "eps1", "eps2", "eps3"):
-            positive(f"{name} of subsystem {i}", getattr(self, name))
-        amp = positive(f"amplification of subsystem {i}", self.amplification)
+            positive(f"{name} of subsystem {j}", getattr(self, name))
+        amp = positive(f"amplification of subsystem {j}", self.amplification)
         if amp < 1.0:
             raise ValidationError(
-                f"Remark 3.12 needs eps'_{i} >= eps_{i} (amplification >= 1), got amplification {amp}"
+                f"Remark 3.12 needs eps'_{j} >= eps_{j} (amplification >= 1), got amplification {amp}"
             )
-        Kb = None if self.K_bar is None else as_matrix(f"K_bar_{i}", self.K_bar, rows=sub.m, cols=sub.n)
-        Lb = None if self.L_bar is None else as_matrix(f"L_bar_{i}", self.L_bar, rows=sub.n, cols=sub.p)
+        Kb = None if self.K_bar is None else as_matrix(f"K_bar_{j}", self.K_bar, rows=sub.m, cols=sub.n)
+        Lb = None if self.L_bar is None else as_matrix(f"L_bar_{j}", self.L_bar, rows=sub.n, cols=sub.p)
         return AreTuning(
             float(self.eta), float(self.eta_tilde), float(self.eps), float(self.eps1), float(self.eps2),
             float(self.eps3), amp, Kb, Lb,

@@ -79,7 +79,8 @@ def pbh_margin(A: FloatArray, B: FloatArray) -> float:
     return worst / scale
 
 
-def _check_subsystem(i: int, sub: Subsystem, n_total: int) -> None:
+def _check_subsystem(index: int, sub: Subsystem, n_total: int) -> None:
+    i = index + 1  # thesis numbering in messages
     if sub.B.shape[0] != sub.n:
         raise ValidationError(f"subsystem {i}: B must have {sub.n} rows (n_{i} = {sub.n}), got shape {sub.B.shape}")
     if sub.C.shape[1] != sub.n:
@@ -161,11 +162,11 @@ class LargeScaleSystem:
         for i, (a, b, c, al, h) in enumerate(zip(A, B, C, alpha, H, strict=True)):
             subs.append(
                 Subsystem(
-                    A=as_square(f"A_{i}", a),
-                    B=as_matrix(f"B_{i}", b),
-                    C=as_matrix(f"C_{i}", c),
-                    alpha=positive(f"alpha_{i}", al),
-                    H=as_matrix(f"H_{i}", h),
+                    A=as_square(f"A_{i + 1}", a),
+                    B=as_matrix(f"B_{i + 1}", b),
+                    C=as_matrix(f"C_{i + 1}", c),
+                    alpha=positive(f"alpha_{i + 1}", al),
+                    H=as_matrix(f"H_{i + 1}", h),
                 )
             )
         n_total = sum(s.n for s in subs)
@@ -216,7 +217,7 @@ class LargeScaleSystem:
         """The same system with other interconnection bounds αᵢ (a scalar sets all)."""
         al = np.broadcast_to(np.asarray(alphas, dtype=float), (self.N,))
         subs = tuple(
-            Subsystem(s.A, s.B, s.C, positive(f"alpha_{i}", a), s.H)
+            Subsystem(s.A, s.B, s.C, positive(f"alpha_{i + 1}", a), s.H)
             for i, (s, a) in enumerate(zip(self.subsystems, al, strict=True))
         )
         return LargeScaleSystem(subs, self.offsets)
