@@ -15,6 +15,11 @@ plant:
     publish_truth: true
     start_subscribers: 3        # observer, estimator, controller
     startup_timeout_s: 10.0
+    # Drive velocity trip. The rated maximum is 3 rev/s (18.85 rad/s), but the thesis's own
+    # experiment spins the elbow at "around 20 rad/s" with 4 N m (3.2 rev/s; our simulation peaks
+    # at ~19 rad/s), so a trip at exactly 3 rev/s stops the Sec. 5.2.3 run after ~7 s. Decision: the
+    # scenario trips at 3.5 rev/s (22 rad/s); the driver's default and the fault test use 3 rev/s.
+    velocity_trip_rev_s: 3.5
 observer:
   ros__parameters:
     velocity_bandwidth: 60.0    # rad/s, both corrector poles at exp(-60 * 0.002)

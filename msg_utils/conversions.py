@@ -56,12 +56,12 @@ def make_joint_state(
     *,
     frame_id: str = "",
 ) -> object:
-    """Build a ``sensor_msgs/JointState`` (``stamp`` in seconds of the node clock)."""
+    """Build a ``sensor_msgs/JointState`` (``stamp`` in seconds of the node clock; ``effort`` may be empty)."""
     from sensor_msgs.msg import JointState
 
     n = len(names)
     for label, arr in (("position", position), ("velocity", velocity), ("effort", effort)):
-        if len(arr) != n:
+        if len(arr) != n and not (label == "effort" and len(arr) == 0):
             raise MalformedMessageError(f"JointState {label} has length {len(arr)}, expected {n} (names {list(names)})")
     msg = JointState()
     msg.header.stamp.sec, msg.header.stamp.nanosec = sec_to_stamp_fields(stamp)

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from msg_utils import bags
-from msg_utils.conversions import JointSample, read_array_any, read_joint_state
+from msg_utils.batch_decode import decode_joint_states
+from msg_utils.conversions import JointSample, read_array_any
 from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import GROUND_TRUTH, JOINT_STATES
 
@@ -35,6 +37,10 @@ class BagReplayDriver(LifecycleDriver):
         Nominal period of the recording [s].
     recover
         Read a truncated bag's complete chunks instead of failing.
+    messages
+        The bag's messages if already read (the bag is then not read again).
+    with_truth
+        Also load ``/plant/ground_truth`` into ``JointReading.truth``.
     """
 
     def __init__(
@@ -45,13 +51,18 @@ class BagReplayDriver(LifecycleDriver):
         dt: float,
         effort_limits: Sequence[float] | None = None,
         recover: bool = False,
+        messages: Sequence[bags.RawMessage] | None = None,
+        with_truth: bool = True,
     ) -> None:
         n = len(joint_names)
         eff = np.full(n, np.inf) if effort_limits is None else np.asarray(effort_limits, dtype=float)
         super().__init__(joint_names, JointLimits(eff, np.full(n, np.inf)), dt)
         self.bag = Path(bag)
         self.recover = recover
+        self._messages = list(messages) if messages is not None else None
+        self.with_truth = with_truth
         self.samples: list[JointSample] = []
+        self.batch: Any = None
         self.truth: dict[float, dict[str, float]] = {}
         self.skipped = 0
         self.complete = True
@@ -59,25 +70,38 @@ class BagReplayDriver(LifecycleDriver):
 
     def _on_configure(self) -> None:
         from rclpy.serialization import deserialize_message
-        from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
 
-        rec = bags.read_raw(self.bag, [JOINT_STATES, GROUND_TRUTH], recover=self.recover)
-        self.complete = rec.complete
-        samples: list[JointSample] = []
-        for m in rec.messages:
+        if self._messages is not None:
+            messages, self.complete = self._messages, True
+        else:
+            rec = bags.read_raw(self.bag, [JOINT_STATES, GROUND_TRUTH], recover=self.recover)
+            messages, self.complete = rec.messages, rec.complete
+        states = [m.data for m in messages if m.topic == JOINT_STATES]
+        if not states:
+            raise BagError(f"bag {self.bag} holds no {JOINT_STATES} messages")
+        try:
+            batch = decode_joint_states(states)
+        except MalformedMessageError as exc:
+            raise BagError(f"bag {self.bag}: {JOINT_STATES} cannot be decoded ({exc})") from exc
+        if set(batch.names) != set(self.joint_names):
+            raise BagError(f"bag {self.bag} records joints {list(batch.names)}, expected {list(self.joint_names)}")
+        order = [batch.names.index(n) for n in self.joint_names]
+        self.batch = batch
+        self.samples = [
+            JointSample(self.joint_names, batch.position[i, order], batch.velocity[i, order],
+                        batch.effort[i, order], float(batch.stamp[i]))
+            for i in np.argsort(batch.stamp, kind="stable")
+        ]
+        for m in messages:
+            if not self.with_truth or m.topic != GROUND_TRUTH:
+                continue
             try:
-                if m.topic == JOINT_STATES:
-                    samples.append(read_joint_state(deserialize_message(m.data, JointState), self.joint_names))
-                else:
-                    labels, values, stamp = read_array_any(deserialize_message(m.data, Float64MultiArray))
-                    self.truth[stamp] = dict(zip(labels, values.tolist()))
+                labels, values, stamp = read_array_any(deserialize_message(m.data, Float64MultiArray))
             except MalformedMessageError:
                 self.skipped += 1
-        samples.sort(key=lambda s: s.stamp)
-        if not samples:
-            raise BagError(f"bag {self.bag} holds no usable {JOINT_STATES} for joints {list(self.joint_names)}")
-        self.samples = samples
+                continue
+            self.truth[stamp] = dict(zip(labels, values.tolist()))
         self._i = 0
 
     @property

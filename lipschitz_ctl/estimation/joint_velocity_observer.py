@@ -84,31 +84,36 @@ class JointVelocityObserver:
         params = MegatorqueParams.from_config(cfg) if use_model else None
         return cls(params, float(cfg["drive"]["control_period"]), bandwidth, cfg["sim"]["x0"])
 
-    def _accel(self, x: FloatArray, tau: FloatArray) -> tuple[float, float]:
+    def _rhs(self, x: tuple[float, float, float, float], t1: float, t2: float) -> tuple[float, float, float, float]:
+        """ẋ of the arm model (5.100) + (5.105) at x = (q1, q2, q̇1, q̇2); kinematic without a model.
+
+        Scalar float arithmetic (as ``ArmSimulator`` does): this runs once per
+        sample in the node and in the replay, where numpy's per-call overhead
+        on 4-vectors would dominate.
+        """
+        v1, v2 = x[2], x[3]
+        p = self.params
+        if p is None:
+            return (v1, v2, 0.0, 0.0)
         from ..models.megatorque import arm_accel
 
-        p = self.params
-        v1, v2 = float(x[2]), float(x[3])
-        r1 = float(tau[0]) - p.fv1 * v1 - p.fc1 * math.tanh(v1 / p.sign_smoothing)
-        r2 = float(tau[1]) - p.fv2 * v2 - p.fc2 * math.tanh(v2 / p.sign_smoothing)
-        a1, a2 = arm_accel(p.p1, p.p2, p.p3, float(x[1]), v1, v2, r1, r2)
-        return float(a1), float(a2)
-
-    def _rhs(self, x: FloatArray, tau: FloatArray) -> FloatArray:
-        if self.params is None:
-            return np.array([x[2], x[3], 0.0, 0.0])
-        a1, a2 = self._accel(x, tau)
-        return np.array([x[2], x[3], a1, a2])
+        tanh = math.tanh
+        r1 = t1 - p.fv1 * v1 - p.fc1 * tanh(v1 / p.sign_smoothing)
+        r2 = t2 - p.fv2 * v2 - p.fc2 * tanh(v2 / p.sign_smoothing)
+        a1, a2 = arm_accel(p.p1, p.p2, p.p3, x[1], v1, v2, r1, r2)
+        return (v1, v2, float(a1), float(a2))
 
     def predict(self, tau: FloatArray) -> FloatArray:
         """x̂⁻: one RK4 step of the arm model over dt with ``tau`` held (kinematic without a model)."""
         h = self.dt
-        x = self.x
-        k1 = self._rhs(x, tau)
-        k2 = self._rhs(x + 0.5 * h * k1, tau)
-        k3 = self._rhs(x + 0.5 * h * k2, tau)
-        k4 = self._rhs(x + h * k3, tau)
-        return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        t1, t2 = float(tau[0]), float(tau[1])
+        x0 = (float(self.x[0]), float(self.x[1]), float(self.x[2]), float(self.x[3]))
+        k1 = self._rhs(x0, t1, t2)
+        k2 = self._rhs(tuple(a + 0.5 * h * b for a, b in zip(x0, k1)), t1, t2)  # type: ignore[arg-type]
+        k3 = self._rhs(tuple(a + 0.5 * h * b for a, b in zip(x0, k2)), t1, t2)  # type: ignore[arg-type]
+        k4 = self._rhs(tuple(a + h * b for a, b in zip(x0, k3)), t1, t2)  # type: ignore[arg-type]
+        c = h / 6.0
+        return np.array([x0[i] + c * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(4)])
 
     def step(self, t: float, q_measured: Any, tau_applied: Any) -> FloatArray:
         """Fuse the resolver reading at ``t``; return [q̂1, q̂2, q̇̂1, q̇̂2].

@@ -68,8 +68,11 @@ def controller_law(scenario: str, cfg: Mapping[str, Any]) -> str:
 
 
 # ----------------------------------------------------------------------------- driver
-def make_driver(scenario: str, cfg: Mapping[str, Any]) -> LifecycleDriver:
-    """The simulated plant of ``scenario`` behind the JointDriver lifecycle (not configured yet)."""
+def make_driver(scenario: str, cfg: Mapping[str, Any], *, velocity_trip_rev_s: float = 0.0) -> LifecycleDriver:
+    """The simulated plant of ``scenario`` behind the JointDriver lifecycle (not configured yet).
+
+    ``velocity_trip_rev_s`` (arm only): trip threshold; 0 = the rated ``drive.max_speed_rev_s`` (3 rev/s).
+    """
     _check(scenario)
     if scenario == MEGATORQUE:
         from ..drivers.megatorque import SimulatedMegatorque
@@ -77,7 +80,7 @@ def make_driver(scenario: str, cfg: Mapping[str, Any]) -> LifecycleDriver:
 
         sim = ArmSimulator.from_config(cfg)
         arm = get(cfg, "arm")
-        trip = float(cfg.get("ros", {}).get("velocity_trip_rev_s", get(cfg, "drive.max_speed_rev_s")))
+        trip = float(velocity_trip_rev_s) or float(get(cfg, "drive.max_speed_rev_s"))
         return SimulatedMegatorque(
             sim,
             get(cfg, "sim.x0"),

@@ -55,6 +55,8 @@ PLANT_PARAMS = (
               non_negative_int, read_only=True),
     ParamSpec("startup_timeout_s", 10.0, "start anyway after this wall time [s]", positive_number, read_only=True),
     ParamSpec("autostart", True, "start ticking by itself (the harness starts it explicitly)", read_only=True),
+    ParamSpec("velocity_trip_rev_s", 0.0, "arm: drive velocity trip [rev/s] (0 = rated drive.max_speed_rev_s)",
+              non_negative_number, read_only=True),
     ParamSpec("reset_drive", False, "set true to reset a latched drive fault (velocity trip)"),
 )
 
@@ -95,7 +97,9 @@ class PlantNode(SuiteNode):
         super().__init__(node_name, cfg=cfg, extra_params=PLANT_PARAMS, **kwargs)
         rate = float(self.p["rate_hz"]) or 1.0 / self.dt
         self.period = 1.0 / rate
-        self.driver = driver if driver is not None else make_driver(self.scenario, self.cfg)
+        self.driver = driver if driver is not None else make_driver(
+            self.scenario, self.cfg, velocity_trip_rev_s=float(self.p["velocity_trip_rev_s"])
+        )
         self.names = self.driver.joint_names
         self.n = len(self.names)
         self.driver.configure()

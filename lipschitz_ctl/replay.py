@@ -1,0 +1,312 @@
+"""``lipschitz-ctl replay BAG``: the estimator and observer offline over a recorded run.
+
+Offline (default): the joint states of the bag are played through a
+:class:`~lipschitz_ctl.drivers.bag_replay.BagReplayDriver` into the same
+estimator and observer adapters the nodes use, as fast as possible; the
+estimates are compared with the ground truth recorded in the bag and with
+the estimates the nodes published live (a lockstep bag must be reproduced
+exactly). ``--publish`` instead plays every recorded message back onto its
+topic, with a ``/clock``, at ``--rate`` × the recorded pace.
+
+A truncated or corrupted bag is an error naming what is wrong; with
+``--recover`` everything in its complete chunks is used.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from msg_utils import bags
+from msg_utils.topics import CLOCK, ESTIMATE, GROUND_TRUTH, JOINT_STATES, OBSERVER_STATE, TOPIC_TYPES
+
+from .errors import BagError, ConfigError
+
+JOINTS_TO_SCENARIO = {("base", "elbow"): "megatorque", ("motor",): "flexible-link"}
+
+
+@dataclass
+class Recorded:
+    """Recorded labelled arrays of one topic, by stamp."""
+
+    labels: tuple[str, ...]
+    by_stamp: dict[float, np.ndarray]
+
+
+def _arrays(messages: list[bags.RawMessage], topic: str) -> Recorded | None:
+    from msg_utils.batch_decode import decode_arrays
+    from msg_utils.errors import MalformedMessageError
+
+    raws = [m.data for m in messages if m.topic == topic]
+    if not raws:
+        return None
+    try:
+        batch = decode_arrays(raws)
+    except MalformedMessageError:
+        return None
+    return Recorded(batch.labels, {float(s): batch.values[i] for i, s in enumerate(batch.stamp)})
+
+
+def _scenario_of(names: tuple[str, ...]) -> str:
+    for joints, scenario in JOINTS_TO_SCENARIO.items():
+        if set(joints) == set(names):
+            return scenario
+    raise ConfigError(f"cannot tell the scenario from joints {list(names)}; pass --scenario")
+
+
+def replay_offline(
+    bag: Path | str,
+    *,
+    scenario: str | None = None,
+    cfg: Mapping[str, Any] | None = None,
+    recover: bool = False,
+    observer_params: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Run the scenario's estimator and observer over the bag's joint states; compare; time it.
+
+    Returns a JSON-able mapping: sample count, recorded duration, replay time
+    and speed (× real time), max |replayed − live| per topic, and errors
+    against the recorded ground truth.
+
+    Raises
+    ------
+    BagError
+        Missing, truncated (without ``recover``) or empty bag.
+    """
+    from msg_utils.conversions import JointSample
+
+    from .config import load_scenario_config
+    from .drivers.bag_replay import BagReplayDriver
+    from .estimation.joint_velocity_observer import JointVelocityObserver
+    from .nodes.adapters import ArmVelocityObserver, make_estimator, make_observer, wiring
+    from .nodes.common import time_of
+
+    t_load = time.perf_counter()
+    rec = bags.read_raw(bag, [JOINT_STATES, GROUND_TRUTH, ESTIMATE, OBSERVER_STATE, CLOCK], recover=recover)
+    if not any(m.topic == JOINT_STATES for m in rec.messages):
+        raise BagError(f"bag {bag} holds no {JOINT_STATES}")
+    from msg_utils.batch_decode import decode_joint_states
+
+    first_names = decode_joint_states([next(m.data for m in rec.messages if m.topic == JOINT_STATES)]).names
+    name = scenario or _scenario_of(first_names)
+    cfg = cfg if cfg is not None else load_scenario_config(name)
+    w = wiring(name, cfg)
+    lockstep = any(m.topic == CLOCK for m in rec.messages)
+    load_s = time.perf_counter() - t_load
+
+    # --- the replay proper: driver -> estimator / observer, as fast as possible
+    t0 = time.perf_counter()
+    driver = BagReplayDriver(bag, w.joint_names, dt=w.dt, messages=rec.messages, with_truth=False)
+    driver.configure()
+    driver.activate()
+    estimator = make_estimator(name, cfg)
+    if name == "megatorque":
+        op = dict(observer_params or {})
+        observer: Any = ArmVelocityObserver(JointVelocityObserver.from_config(
+            cfg, bandwidth=float(op.get("velocity_bandwidth", 60.0)), use_model=bool(op.get("use_model", True))
+        ))
+    else:
+        observer = make_observer(name, cfg)
+    est_out: dict[float, np.ndarray] = {}
+    obs_out: dict[float, np.ndarray] = {}
+    origin: float | None = None
+    while driver.remaining:
+        r = driver.read()
+        sample = JointSample(w.joint_names, r.position, r.velocity, r.effort, r.t)
+        if not lockstep and origin is None:
+            origin = r.t
+        t = time_of(r.t, origin=None if lockstep else origin, dt=w.dt)
+        if estimator is not None:
+            est_out[r.t] = estimator.step(t, w.dt, sample)
+        obs_out[r.t] = observer.step(t, w.dt, sample)
+    replay_s = time.perf_counter() - t0
+    n = len(driver.samples)
+    stamps = np.array([s.stamp for s in driver.samples])
+    duration = float(stamps[-1] - stamps[0] + w.dt) if n else 0.0
+
+    out: dict[str, Any] = {
+        "bag": str(bag),
+        "scenario": name,
+        "complete": rec.complete,
+        "recovery_error": rec.error or None,
+        "mode": "lockstep" if lockstep else "realtime",
+        "samples": n,
+        "duration_s": duration,
+        "load_s": load_s,
+        "replay_s": replay_s,
+        "speed_x_realtime": duration / replay_s if replay_s > 0 else None,
+        "topic_counts": bags.topic_counts(rec.messages),
+        "complete_replay_s": None,
+    }
+    # --- comparisons
+    for key, topic, mine in (("estimate", ESTIMATE, est_out), ("observer", OBSERVER_STATE, obs_out)):
+        live = _arrays(rec.messages, topic)
+        if live is None or not mine:
+            continue
+        common = [s for s in mine if s in live.by_stamp]
+        diff = np.array([np.abs(mine[s] - live.by_stamp[s]) for s in common]) if common else np.zeros((0,))
+        out[f"{key}_vs_live"] = {
+            "matched": len(common),
+            "replayed": len(mine),
+            "recorded": len(live.by_stamp),
+            "max_abs_diff": float(diff.max()) if diff.size else None,
+            "identical": bool(common) and bool(diff.size) and float(diff.max()) == 0.0,
+        }
+    truth = _arrays(rec.messages, GROUND_TRUTH)
+    if truth is not None:
+        out["vs_truth"] = _truth_errors(name, truth, est_out, obs_out, driver, estimator, observer, w.dt)
+    total = time.perf_counter() - t_load
+    out["complete_replay_s"] = total
+    out["speed_x_realtime_including_io"] = duration / total if total > 0 else None
+    return out
+
+
+def _truth_errors(
+    name: str, truth: Recorded, est: dict[float, np.ndarray], obs: dict[float, np.ndarray], driver: Any,
+    estimator: Any, observer: Any, dt: float,
+) -> dict[str, Any]:
+    lab = {k: i for i, k in enumerate(truth.labels)}
+    stamps = [s.stamp for s in driver.samples if s.stamp in truth.by_stamp]
+    T = np.array([truth.by_stamp[s] for s in stamps])
+    out: dict[str, Any] = {}
+    if not stamps:
+        return out
+    t = np.array(stamps) - stamps[0]
+    after = t >= 2.0 - 1e-9
+    if name == "megatorque" and est:
+        E = np.array([est[s] for s in stamps])
+        elab = {k: i for i, k in enumerate(estimator.labels)}
+        if np.any(after):
+            out["I_hat_rms_error"] = float(np.sqrt(np.mean((E[after, elab["I_hat"]] - T[after, lab["I"]]) ** 2)))
+            out["d_hat_rms_error"] = float(np.sqrt(np.mean((E[after, elab["d_hat"]] - T[after, lab["d"]]) ** 2)))
+    if name == "megatorque" and obs:
+        O = np.array([obs[s] for s in stamps])
+        skip = t >= 0.1
+        qd = T[:, [lab["qd[0]"], lab["qd[1]"]]]
+        drive = np.array([s.velocity for s in driver.samples if s.stamp in truth.by_stamp])
+        out["velocity_rms_error_observer"] = np.sqrt(np.mean((O[skip, 2:4] - qd[skip]) ** 2, axis=0)).tolist()
+        out["velocity_rms_error_drive"] = np.sqrt(np.mean((drive[skip] - qd[skip]) ** 2, axis=0)).tolist()
+    if name == "flexible-link" and obs:
+        O = np.array([obs[s] for s in stamps])
+        X = T[:, : O.shape[1]]
+        out["x_hat_error_final"] = float(np.linalg.norm(O[-1] - X[-1]))
+        out["x_hat_error_initial"] = float(np.linalg.norm(O[0] - X[0]))
+    return out
+
+
+# ---------------------------------------------------------------------------- publish
+def publish_bag(
+    bag: Path | str, *, rate: float = 1.0, recover: bool = False, domain_id: int | None = None,
+) -> dict[str, Any]:
+    """Play every recorded message onto its topic at ``rate`` × the recorded pace, with ``/clock``.
+
+    ``/clock`` is published from the recorded timestamps each time they
+    advance (the recorded ``/clock``, if any, is replaced by it). Returns the
+    achieved message rate next to the bag's.
+    """
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock as ClockMsg
+
+    from msg_utils.qos import topic_qos
+    from msg_utils.topics import message_class
+
+    from .harness.ros_env import ros_context
+
+    if not rate > 0:
+        raise ConfigError(f"--rate must be > 0, got {rate}")
+    rec = bags.read_raw(bag, None, recover=recover)
+    msgs = [m for m in rec.messages if m.topic != CLOCK and m.topic in TOPIC_TYPES]
+    if not msgs:
+        raise BagError(f"bag {bag} has no messages to publish")
+    with ros_context(domain_id) as ctx:
+        node = Node("bag_player", context=ctx)
+        try:
+            pubs = {t: node.create_publisher(message_class(TOPIC_TYPES[t]), t, topic_qos(t, "lockstep"))
+                    for t in {m.topic for m in msgs}}
+            clock = node.create_publisher(ClockMsg, CLOCK, topic_qos(CLOCK, "lockstep"))
+            t_bag0 = msgs[0].timestamp_ns
+            wall0 = time.perf_counter()
+            last_clock = -1
+            cmsg = ClockMsg()
+            lag_max = 0.0
+            for m in msgs:
+                target = wall0 + (m.timestamp_ns - t_bag0) * 1e-9 / rate
+                now = time.perf_counter()
+                if target > now:
+                    time.sleep(target - now)
+                else:
+                    lag_max = max(lag_max, now - target)
+                if m.timestamp_ns != last_clock:
+                    cmsg.clock.sec, cmsg.clock.nanosec = divmod(m.timestamp_ns, 1_000_000_000)
+                    clock.publish(cmsg)
+                    last_clock = m.timestamp_ns
+                pubs[m.topic].publish(m.data)
+            wall = time.perf_counter() - wall0
+        finally:
+            node.destroy_node()
+    span = (msgs[-1].timestamp_ns - t_bag0) * 1e-9
+    return {
+        "bag": str(bag),
+        "messages": len(msgs),
+        "bag_span_s": span,
+        "bag_message_rate_hz": len(msgs) / span if span > 0 else None,
+        "wall_s": wall,
+        "published_rate_hz": len(msgs) / wall if wall > 0 else None,
+        "rate_factor": rate,
+        "max_lag_ms": lag_max * 1e3,
+    }
+
+
+# -------------------------------------------------------------------------------- CLI
+def cmd_replay(args: argparse.Namespace) -> int:
+    from .config import load_scenario_config
+    from .scenarios.base import dumps
+
+    if args.publish:
+        result = publish_bag(args.bag, rate=args.rate, recover=args.recover)
+    else:
+        cfg = None
+        if args.config is not None or args.scenario:
+            if not args.scenario:
+                raise ConfigError("--config needs --scenario")
+            cfg = load_scenario_config(args.scenario, config_file=args.config)
+        result = replay_offline(args.bag, scenario=args.scenario, cfg=cfg, recover=args.recover)
+    if args.json:
+        print(dumps(result))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"replay {args.bag}")
+    table.add_column("quantity")
+    table.add_column("value")
+    for key, value in result.items():
+        table.add_row(key, str(value))
+    Console().print(table)
+    return 0
+
+
+def add_command(subparsers: Any) -> None:
+    """Add ``replay`` to the ``lipschitz-ctl`` subcommands."""
+    p = subparsers.add_parser(
+        "replay",
+        help="run the estimator/observer offline over a recorded bag, or publish it",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  lipschitz-ctl replay bags/megatorque-lockstep-... --json\n"
+        "  lipschitz-ctl replay bags/run --publish --rate 1\n"
+        "  lipschitz-ctl replay bags/cut-bag --recover",
+    )
+    p.add_argument("bag", type=Path, help="bag directory (metadata.yaml + .mcap) or the .mcap file")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--publish", action="store_true", help="play the bag onto its topics with /clock")
+    p.add_argument("--rate", type=float, default=1.0, help="--publish: pace factor (1 = as recorded)")
+    p.add_argument("--recover", action="store_true", help="use the complete chunks of a truncated bag")
+    p.add_argument("--scenario", default=None, help="scenario (default: from the recorded joint names)")
+    p.add_argument("--config", type=Path, default=None, help="scenario YAML (with --scenario)")
+    p.set_defaults(func=cmd_replay)
