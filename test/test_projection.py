@@ -89,3 +89,16 @@ def test_bad_boxes_and_initial_estimates() -> None:
         pr.check_initial([12.0, 0, 0, 0, 0, 0])
     with pytest.raises(AssumptionError, match=r"\(5.91\) violated: initial estimate has P\(theta0\)"):
         pr.check_initial([9.99, 0, 0, 0, 0, 0])  # inside the box, outside {P <= 1}
+
+
+def test_fast_step_equals_vector_form(rng: np.random.Generator) -> None:
+    pr = _proj()
+    ref = _proj()
+    gamma = np.array([20.0, 20.0, 100.0, 1000.0, 5.0, 10.0])
+    for _ in range(200):
+        th = pr.rho + pr.sigma * rng.uniform(-0.98, 0.98, size=6) * rng.uniform(0.5, 1.0)
+        y = rng.normal(size=6) * pr.sigma
+        dt = rng.uniform(1e-3, 0.05)
+        expected = ref.retract(th + dt * gamma * ref.project(th, y))
+        np.testing.assert_allclose(pr.step(th, gamma, y, dt), expected, rtol=1e-12, atol=1e-12)
+    assert pr.retractions == ref.retractions > 0

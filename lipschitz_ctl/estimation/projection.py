@@ -21,6 +21,7 @@ such corrections is counted so runs can report it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -75,6 +76,8 @@ class SmoothProjection:
         self.eps = ev
         self.n = r.size
         self.retractions = 0
+        self._rho_l: list[float] = r.tolist()
+        self._sig_l: list[float] = s.tolist()
 
     @classmethod
     def from_bounds(cls, lower: Sequence[float], upper: Sequence[float], *, q: float = 8.0, eps: float = 0.1
@@ -179,6 +182,33 @@ class SmoothProjection:
     def step(self, theta: FloatArray, gamma: FloatArray, y: FloatArray, dt: float) -> FloatArray:
         """One explicit-Euler step of theta_dot = Gamma_1 Proj(theta, y) (5.93), then :meth:`retract`.
 
-        ``gamma`` holds the diagonal of Gamma_1.
+        ``gamma`` holds the diagonal of Gamma_1. Same arithmetic as :meth:`project`
+        and :meth:`retract`, written with Python floats: for the handful of
+        parameters of a controller this is several times faster than numpy's
+        per-call overhead, and it runs at every control tick (the tests check
+        it against the vector form).
         """
-        return self.retract(theta + dt * gamma * self.project(theta, y))
+        rho, sig, q, eps = self._rho_l, self._sig_l, self.q, self.eps
+        th = theta.tolist()
+        yl = y.tolist()
+        gl = gamma.tolist()
+        n = self.n
+        z = [(th[i] - rho[i]) / sig[i] for i in range(n)]
+        azq1 = [abs(v) ** (q - 1.0) for v in z]
+        s = sum(azq1[i] * abs(z[i]) for i in range(n))
+        pv = (2.0 / eps) * (s - 1.0 + eps)
+        if pv >= 0.0:
+            c = (2.0 / eps) * q
+            g = [c * math.copysign(azq1[i], z[i]) / sig[i] for i in range(n)]
+            gy = sum(g[i] * yl[i] for i in range(n))
+            if gy > 0.0:
+                k = pv * gy / sum(v * v for v in g)
+                yl = [yl[i] - k * g[i] for i in range(n)]
+        new = [th[i] + dt * gl[i] * yl[i] for i in range(n)]
+        s_new = sum(abs((new[i] - rho[i]) / sig[i]) ** q for i in range(n))
+        target = 1.0 - 0.5 * eps
+        if s_new > target:
+            self.retractions += 1
+            f = (target / s_new) ** (1.0 / q)
+            new = [rho[i] + (new[i] - rho[i]) * f for i in range(n)]
+        return np.array(new)
