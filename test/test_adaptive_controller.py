@@ -144,3 +144,22 @@ def test_sigma_modification_keeps_the_estimate_bounded_under_noise():
     # ... with σ it stays below the comparison bound sup|2(GẐ + f)hᵀPx| / σ of (4.46).
     assert np.max(np.abs(th1)) <= np.max(np.abs(reg)) / 0.5
     assert np.max(np.abs(th1)) < 0.5 * th0[-1]
+
+
+def test_held_linear_estimator_equals_the_update_and_observer_laws(rng):
+    # step() integrates [Θ̂; Ẑ]' = A v + b; it must equal (4.37)/(4.46) and (4.38) evaluated directly.
+    from lipschitz_ctl.config import load_scenario_config
+    from lipschitz_ctl.scenarios.adaptive import _design_from_cfg, _lugre_parts
+
+    cfg = load_scenario_config("lugre-link")
+    _, system, ref = _lugre_parts(cfg)
+    for sigma in (0.0, 0.3):
+        ctl = AdaptiveObserverController(_design_from_cfg(system, cfg["design"], sigma=sigma), reference=ref)
+        for _ in range(5):
+            t = float(rng.uniform(0, 5))
+            x = rng.normal(size=2)
+            th, zh = rng.normal(size=3), rng.normal(size=2)
+            e, T, _ = ctl.error_and_terms(t, x)
+            A, b = ctl._held_estimator(e, T)
+            dth, dz = ctl.estimator_rhs(t, x, th, zh)
+            assert A @ ctl.pack(th, zh) + b == pytest.approx(ctl.pack(dth, dz), rel=1e-12, abs=1e-12)

@@ -92,6 +92,8 @@ class AdaptiveObserverController:
         self._theta_hat = th0
         self._z_hat = zh0
         self._t: float | None = None
+        # Selector of the estimated Θ entries whose Z entry is observed (for the linear form in step()).
+        self._sel = (self._est[:, None] == self._obs[None, :]).astype(float)
 
     # ------------------------------------------------------------------ state
     def _theta_init(self, value: Any | None, q: int, qe: int) -> FloatArray:
@@ -198,6 +200,24 @@ class AdaptiveObserverController:
         dz = T.a + T.B @ z_hat + (self._PZinv @ (g_obs * self._sign_obs)) * s
         return u, dth, dz
 
+    def _held_estimator(self, e: FloatArray, T: ModifiedTerms) -> tuple[FloatArray, FloatArray]:
+        """(4.37)/(4.46) and (4.38) with the sample held: ``[Θ̂; Ẑ]' = A [Θ̂; Ẑ] + b``.
+
+        With x, d, f, G, a, B fixed the estimator ODE is linear:
+        ``Θ̂' = -σΓΘ̂ + 2sΓ(D Ẑ + f)``, ``Ẑ' = BẐ + a + P_Z⁻¹G sgn(Θ) s`` with
+        ``s = hᵀPx`` and D the G entries of the estimated, observed components.
+        """
+        qe, qz = int(self._est.size), self.form.q_z
+        s = float(self._hP @ e)
+        g_obs = T.g[self._obs]
+        A = np.zeros((qe + qz, qe + qz))
+        A[:qe, :qe] = -self._sigma * self._Gamma
+        A[:qe, qe:] = 2.0 * s * (self._Gamma @ (self._sel * g_obs[None, :]))
+        A[qe:, qe:] = T.B
+        b = np.concatenate([2.0 * s * (self._Gamma @ T.f[self._est]),
+                            T.a + (self._PZinv @ (g_obs * self._sign_obs)) * s])
+        return A, b
+
     def step(self, t: float, dt: float, x: Any) -> float:
         """Return u for ``[t, t + dt)`` and advance Θ̂, Ẑ to ``t + dt`` (RK4, sample held).
 
@@ -216,11 +236,10 @@ class AdaptiveObserverController:
             raise ValidationError(f"time went backwards: t = {t} < last step time {self._t}")
         e, T, w = self.error_and_terms(t, xv)
         u = self._law(e, T, w, self._theta_hat, self._z_hat)[0]
+        A, b = self._held_estimator(e, T)
 
         def rhs(tau: float, v: FloatArray) -> FloatArray:
-            th, zh = self.unpack(v)
-            _, dth, dz = self._law(e, T, w, th, zh)
-            return self.pack(dth, dz)
+            return A @ v + b
 
         v = rk4_step(rhs, t, self.estimator_state(), dt)
         if not np.all(np.isfinite(v)):
