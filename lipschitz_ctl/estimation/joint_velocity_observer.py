@@ -14,7 +14,7 @@ the dynamics and the applied torque:
   ``q̂ = q̂⁻ + α e`` and ``q̇̂ = q̇̂⁻ + (β/dt) e`` (an α–β corrector).
 
 With a perfect prediction the estimation error obeys
-e_{k+1} = [[1 − α, dt], [−β/dt, 1]] e_k — characteristic polynomial
+e_{k+1} = [[1 − α, (1 − α) dt], [−β/dt, 1 − β]] e_k — characteristic polynomial
 z² − (2 − α − β) z + (1 − α) — so choosing a double pole at r = exp(−ω dt),
 ``α = 1 − r²`` and ``β = (1 − r)²``, gives a critically damped corrector of
 bandwidth ω [rad/s]. The model is the observer's only knowledge beyond the
