@@ -163,3 +163,13 @@ def test_held_linear_estimator_equals_the_update_and_observer_laws(rng):
             A, b = ctl._held_estimator(e, T)
             dth, dz = ctl.estimator_rhs(t, x, th, zh)
             assert A @ ctl.pack(th, zh) + b == pytest.approx(ctl.pack(dth, dz), rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning", "ignore:invalid value:RuntimeWarning")
+def test_diverging_loop_raises_numerical_error():
+    from lipschitz_ctl.errors import NumericalError
+
+    ctl = _ex42_controller()
+    # 0.5 s steps with poles at -5 and B_z ≈ -2.5: the explicit RK4 loop is unstable.
+    with pytest.raises(NumericalError, match=r"diverged.* at t = "):
+        simulate_sampled(ctl, _plant, [1.0, 1.0], [-1.0, -1.0], t_final=400.0, dt=0.5)

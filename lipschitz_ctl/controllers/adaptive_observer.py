@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..design.adaptive import AdaptiveDesign, ModifiedTerms, Reference, reference_feedforward
-from ..errors import ValidationError
+from ..errors import NumericalError, ValidationError
 from ..integrators import rk4_step
 from ..validation import as_vector, positive
 
@@ -229,6 +229,8 @@ class AdaptiveObserverController:
         ------
         ValidationError
             ``dt <= 0``, x of the wrong size or non-finite, or t earlier than the last step.
+        NumericalError
+            If the estimator state becomes non-finite (the state is then left unchanged).
         """
         dt = positive("dt", dt)
         xv = as_vector("x", x, size=self.form.system.n)
@@ -243,7 +245,7 @@ class AdaptiveObserverController:
 
         v = rk4_step(rhs, t, self.estimator_state(), dt)
         if not np.all(np.isfinite(v)):
-            raise ValidationError(f"estimator diverged to non-finite values at t = {t} (dt = {dt} too large?)")
+            raise NumericalError(f"estimator diverged to non-finite values at t = {t} (dt = {dt} too large?)")
         self._theta_hat, self._z_hat = self.unpack(v)
         self._t = float(t)
         return u
@@ -324,7 +326,9 @@ def simulate_continuous(
     Raises
     ------
     ValidationError
-        Bad sizes or step, or a non-finite state during the run.
+        Bad sizes or step.
+    NumericalError
+        A non-finite state during the run.
     """
     n = controller.form.system.n
     m = controller.form.system.m
@@ -358,7 +362,7 @@ def simulate_continuous(
             break
         X = rk4_step(rhs, t, X, dt)
         if not np.all(np.isfinite(X)):
-            raise ValidationError(f"closed loop diverged at t = {t:.4g}")
+            raise NumericalError(f"closed loop diverged at t = {t:.4g} (step dt = {dt} too large or gains too high?)")
     A = np.array(rows)
     qe = int(controller.form.estimated.size)
     return ClosedLoopTrace(
@@ -394,7 +398,9 @@ def simulate_sampled(
     Raises
     ------
     ValidationError
-        Bad sizes, ``plant_substeps < 1``, noise without an ``rng``, or divergence.
+        Bad sizes, ``plant_substeps < 1``, noise without an ``rng``.
+    NumericalError
+        If the loop diverges (non-finite state).
     """
     n = controller.form.system.n
     m = controller.form.system.m
@@ -436,7 +442,7 @@ def simulate_sampled(
         for i in range(plant_substeps):
             X = rk4_step(rhs, t + i * h_sub, X, h_sub)
         if not np.all(np.isfinite(X)):
-            raise ValidationError(f"closed loop diverged at t = {t:.4g}")
+            raise NumericalError(f"closed loop diverged at t = {t:.4g} (step dt = {dt} too large or gains too high?)")
     return ClosedLoopTrace(
         t=np.array(times),
         x=np.array(xs),

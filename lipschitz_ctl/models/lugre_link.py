@@ -20,6 +20,7 @@ G_z = [-1, σ|ζ₂|/g(ζ₂), 0]ᵀ, a_z = ζ₂, B_z = -σ|ζ₂|/g(ζ₂), h 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -79,7 +80,9 @@ class LuGreLink:
     # ---------------------------------------------------------------- model
     def g(self, v: float) -> float:
         """g(ṡ) = F_c + (F_s - F_c) e^{-(ṡ/ω_s)²} of (4.52)."""
-        return self.F_c + (self.F_s - self.F_c) * float(np.exp(-((v / self.omega_s) ** 2)))
+        r = abs(v) / self.omega_s
+        # exp(-r²) underflows to 0 long before r² overflows; keep huge |v| finite (diverging runs).
+        return self.F_c + (self.F_s - self.F_c) * (math.exp(-r * r) if r < 40.0 else 0.0)
 
     def rate_gain(self, v: float) -> float:
         """σ|ṡ| / g(ṡ), the gain of (4.51)."""

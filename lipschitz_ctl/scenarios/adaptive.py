@@ -296,6 +296,9 @@ def _figures_4_2(
 
 
 # --------------------------------------------------------------- Example 4.3
+#: Units of θ₁ (bristle stiffness), θ₂ (micro-damping), θ₃ (viscous) in (4.52).
+THETA_UNITS = ("N·m/rad", "N·m·s/rad", "N·m·s/rad")
+
 def lugre_system(link: LuGreLink, dc: Mapping[str, Any]) -> AdaptiveSystem:
     """The link (4.53) as a system of class (4.13) in ζ = [s, ṡ]."""
     return AdaptiveSystem(
@@ -483,7 +486,8 @@ def _figures_lugre(
         plotting.stack_plot(
             out / "fig4_8_theta.png",
             tr.t,
-            [(f"Θ̂{k + 1}", "", [(f"Θ̂{k + 1} ({comps[int(i)].label(p)})", tr.theta_hat[:, k], "-")])
+            [(f"Θ̂{k + 1} [{THETA_UNITS[comps[int(i)].block]}]", "",
+              [(f"Θ̂{k + 1} ({comps[int(i)].label(p)})", tr.theta_hat[:, k], "-")])
              for k, i in enumerate(ctl.form.estimated)],
             title="Fig. 4.8 (Example 4.3): estimated parameters Θ̂",
         )
