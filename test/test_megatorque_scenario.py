@@ -28,6 +28,7 @@ def test_full_experiment_meets_the_thesis_numbers(full_runs) -> None:
     assert m_ad["peak_abs_e1"] < 0.04  # thesis: < 0.04 rad after the first cycle
     assert m_id["peak_abs_e1"] <= m_ad["peak_abs_e1"]  # ideal controller not worse
     assert m_ad["peak_abs_tau1"] <= 240.0 and m_id["peak_abs_tau1"] <= 240.0
+    assert m_ad["peak_abs_tau1_applied"] <= 240.0 and m_ad["tau1_saturated_time"] < 0.05  # start transient only
     assert len(m_ad["peak_abs_e1_per_second"]) == 30
     after = ad.t >= 2.0
     assert np.mean(ad.I_true[after]) == pytest.approx(3.15, abs=0.01)
@@ -82,3 +83,10 @@ def test_simulate_writes_figures_and_metrics(tmp_path: Path, capsys: pytest.Capt
 def test_registered_with_ros_run() -> None:
     sc = get_scenario("megatorque")
     assert sc.simulate is not None and sc.run is not None
+
+
+def test_unknown_controller_kind_is_rejected() -> None:
+    from lipschitz_ctl.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="controller kind must be 'adaptive' or 'ideal', got 'pid'"):
+        run_closed_loop(CFG, "pid")  # type: ignore[arg-type]

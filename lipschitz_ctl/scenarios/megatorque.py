@@ -102,6 +102,8 @@ def run_closed_loop(cfg: Mapping[str, Any], kind: Kind = "adaptive") -> ClosedLo
     kind
         ``"adaptive"`` ((5.79) + (5.93)) or ``"ideal"`` ((5.107)).
     """
+    if kind not in ("adaptive", "ideal"):
+        raise ConfigError(f"controller kind must be 'adaptive' or 'ideal', got {kind!r}")
     params = MegatorqueParams.from_config(cfg)
     sim = ArmSimulator.from_config(cfg)
     traj = DesiredTrajectory.from_config(cfg)
@@ -110,8 +112,6 @@ def run_closed_loop(cfg: Mapping[str, Any], kind: Kind = "adaptive") -> ClosedLo
     estimator = BaseLinkEstimator.from_config(cfg) if kind == "adaptive" else None
     adaptive = AdaptiveBaseController.from_config(cfg) if kind == "adaptive" else None
     ideal = IdealBaseController.from_config(cfg) if kind == "ideal" else None
-    if kind not in ("adaptive", "ideal"):
-        raise ConfigError(f"controller kind must be 'adaptive' or 'ideal', got {kind!r}")
 
     t = np.arange(n, dtype=float) * dt
     x = np.zeros((n, 4))
@@ -160,7 +160,15 @@ def run_closed_loop(cfg: Mapping[str, Any], kind: Kind = "adaptive") -> ClosedLo
 
 
 def tracking_metrics(tr: ClosedLoopTrace, *, after: float = 2.0) -> dict[str, Any]:
-    """peak/RMS |e1| after ``after`` seconds, per-second peaks, torque peaks and saturation time."""
+    """Tracking and torque metrics of one run.
+
+    ``peak_abs_e1``, ``rms_e1`` and ``peak_abs_tau1`` (commanded) are taken after
+    ``after`` seconds (the first 2-s cycle holds the start-from-rest transient:
+    q_d1 starts at 0.5 pi rad/s while the arm is at rest);
+    ``peak_abs_e1_per_second`` covers every second of the run;
+    ``peak_abs_tau1_first_cycle`` (commanded), ``peak_abs_tau1_applied`` (after
+    saturation, whole run) and ``tau1_saturated_time`` show the transient.
+    """
     e = tr.e1
     m = tr.t >= after - 1e-12
     dt = float(tr.t[1] - tr.t[0]) if tr.t.size > 1 else 0.0
@@ -173,6 +181,7 @@ def tracking_metrics(tr: ClosedLoopTrace, *, after: float = 2.0) -> dict[str, An
         "peak_abs_e1_per_second": per_second,
         "peak_abs_tau1": float(np.max(np.abs(tr.tau_cmd[m, 0]))),
         "peak_abs_tau1_first_cycle": float(np.max(np.abs(tr.tau_cmd[~m, 0]))) if np.any(~m) else 0.0,
+        "peak_abs_tau1_applied": float(np.max(np.abs(tr.tau_applied[:, 0]))),
         "tau1_saturated_time": float(np.count_nonzero(sat) * dt),
         "rms_tau1": float(np.sqrt(np.mean(tr.tau_cmd[m, 0] ** 2))),
     }
