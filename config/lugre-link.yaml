@@ -31,6 +31,7 @@ sim:
   z_hat0: [0.0, 0.0]
   transient: 2.0            # metrics "after transient" use t > transient
   record_every: 5
+  baseline_without_adaptation: true   # also run with Θ̂ frozen at 0 (Γ ≈ 0) for comparison
 noise:
   enabled: true
   t_final: 24.0

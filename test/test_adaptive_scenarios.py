@@ -54,6 +54,8 @@ def test_simulate_lugre_link_json(capsys, tmp_path):
     assert m["rms_z_error_after_transient"] < 0.3 * m["rms_z_after_transient"]
     assert m["max_abs_P_minus_thesis"] < 1e-9
     assert (m["q"], m["q_z"]) == (3, 2)
+    # the Θ̂-frozen baseline runs too (same feedback + feedforward) and also tracks
+    assert 0.0 < m["baseline_rms_e1_after_transient"] < 1e-3
     for name in ("fig4_6_tracking.png", "fig4_7_z.png", "fig4_8_theta.png"):
         assert (tmp_path / name).stat().st_size > 10_000
 

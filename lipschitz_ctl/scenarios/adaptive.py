@@ -341,11 +341,18 @@ def design_lugre(cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 def run_lugre(
     cfg: Mapping[str, Any], *, sigma: float | None = None, noise_std: Any | None = None, seed: int = 0,
-    t_final: float | None = None,
+    t_final: float | None = None, gamma: Any | None = None,
 ) -> tuple[AdaptiveObserverController, ClosedLoopTrace, SinusoidReference]:
-    """Design and run the sampled-data LuGre loop; returns (controller, trace, reference)."""
+    """Design and run the sampled-data LuGre loop; returns (controller, trace, reference).
+
+    ``gamma`` replaces the configured Γ (e.g. a negligible Γ for the baseline
+    without adaptation: Θ̂ stays at Θ̂(0) = 0, leaving feedback + feedforward).
+    """
     link, system, ref = _lugre_parts(cfg)
-    design = _design_from_cfg(system, get(cfg, "design"), sigma=sigma)
+    dc = dict(get(cfg, "design"))
+    if gamma is not None:
+        dc["Gamma"] = gamma
+    design = _design_from_cfg(system, dc, sigma=sigma)
     sc = get(cfg, "sim")
     ctl = AdaptiveObserverController(design, theta_hat0=sc.get("theta_hat0"), z_hat0=sc.get("z_hat0"),
                                      reference=ref)
@@ -407,6 +414,10 @@ def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
         "P": P.tolist(),
         "max_abs_P_minus_thesis": None if P_th is None else float(np.max(np.abs(P - P_th))),
     }
+    if sc.get("baseline_without_adaptation", False):
+        _, trb, _ = run_lugre(cfg, gamma=1e-12)
+        eb = trb.x - np.array([ref.state(float(t)) for t in trb.t])
+        metrics["baseline_rms_e1_after_transient"] = _rms(eb[trb.t > transient, 0])
     nc = cfg.get("noise", {}) or {}
     noise_traces: dict[str, ClosedLoopTrace] = {}
     if nc.get("enabled", False):
@@ -439,6 +450,10 @@ def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
         Comparison("RMS x1 after transient [rad]", metrics["rms_e1_after_transient"], None,
                    "thesis: experiment, Fig. 4.6 (no number printed)"),
     ]
+    if "baseline_rms_e1_after_transient" in metrics:
+        comparison.append(Comparison("RMS x1 after transient, Θ̂ frozen at 0 [rad]",
+                                     metrics["baseline_rms_e1_after_transient"], None,
+                                     "baseline: same feedback + feedforward, no adaptation"))
     notes = [
         "The thesis's Figs. 4.6-4.8 are hardware experiments; ours simulate (4.50)-(4.52) with our θ = "
         f"{metrics['theta_true']} (not printed: θ1 = σ so that steady friction = g(ṡ), θ2 below the "
@@ -450,6 +465,12 @@ def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
         "With the printed high gains (poles at −50) hᵀPx is small, so Θ̂ adapts slowly and does not reach θ "
         "within the run; tracking is dominated by the feedback (Remark 4.7: convergence of Θ̂ not claimed).",
     ]
+    if "baseline_rms_e1_after_transient" in metrics:
+        notes.append(
+            f"Baseline with Θ̂ frozen at 0: RMS x1 {metrics['baseline_rms_e1_after_transient']:.4g} rad vs "
+            f"{metrics['rms_e1_after_transient']:.4g} rad adaptive — with the printed c, P, Γ the adaptation "
+            "does not measurably change the tracking error in this simulation."
+        )
     if noise_traces:
         notes.append(
             f"Measurement noise std {metrics['noise_std']}: without σ-modification ‖Θ̂‖ drifts at "
