@@ -1,6 +1,7 @@
 # Example 4.2 (Sec. 4.5): regulation of (4.49), Figures 4.2-4.4.
 design:
   c: [25.0, 10.0]          # printed
+  theta_sign: [1.0, 1.0]   # A4.6: the known signs of θ (true θ = [2, 4])
   Q: [[1.0, 0.0], [0.0, 1.0]]   # not printed: our choice for (4.39)
   P_z: [[10.0, 0.0], [0.0, 10.0]]   # printed P_z = 10 I
   Q_z: null                # null: Q_z = 0 (the sampled margin is reported)

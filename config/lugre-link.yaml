@@ -14,6 +14,7 @@ reference:
   omega: 1.2566370614359172   # 0.4π rad/s
 design:
   c: [8500.0, 340.0]           # 3.4 * [2500, 100] printed
+  theta_sign: [1.0, 1.0, 1.0]  # A4.6: friction coefficients are positive
   Q: [[50.0, 0.0], [0.0, 50.0]]   # the Q implied by the printed (c, P)
   P_thesis: [[626.25, 0.01], [0.01, 0.2501]]
   P_z: [[0.1]]

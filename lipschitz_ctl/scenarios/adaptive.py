@@ -143,7 +143,7 @@ def example_4_2_system(cfg: Mapping[str, Any]) -> AdaptiveSystem:
         B_z=ex42.B_z,
         p=ex42.P,
         m=ex42.NZ,
-        theta_sign=np.sign(as_vector("model.theta", get(cfg, "model.theta"), size=2)),
+        theta_sign=as_vector("design.theta_sign", get(dc, "theta_sign"), size=2),
         sample_low=_matrix(dc.get("sample_low")),
         sample_high=_matrix(dc.get("sample_high")),
     )
@@ -312,7 +312,7 @@ def lugre_system(link: LuGreLink, dc: Mapping[str, Any]) -> AdaptiveSystem:
         B_z=link.B_z,
         p=3,
         m=1,
-        theta_sign=np.ones(3),
+        theta_sign=as_vector("design.theta_sign", dc.get("theta_sign", [1.0, 1.0, 1.0]), size=3),
         sample_low=_matrix(dc.get("sample_low")),
         sample_high=_matrix(dc.get("sample_high")),
     )
