@@ -197,3 +197,19 @@ def test_bad_configuration_and_measurements() -> None:
     ideal = IdealBaseController.from_config(CFG)
     with pytest.raises(ValidationError, match="measurement qd2 must be finite"):
         ideal.step(0.0, 0.002, 0.0, 0.0, 0.0, float("nan"), 4.0)
+
+
+def test_estimator_update_is_the_projected_gradient_of_Y(rng: np.random.Generator) -> None:
+    # one step of the estimator equals theta + dt Gamma_1 Proj(theta, -Y^T e_v) with Y from (5.87)
+    est = BaseLinkEstimator.from_config(CFG)
+    ref = BaseLinkEstimator.from_config(CFG)
+    dt = 0.002
+    for k in range(120):
+        t = k * dt
+        q1, qd1 = 0.5 * math.sin(math.pi * t) + 0.02 * rng.normal(), rng.normal()
+        e = est.step(t, dt, q1, qd1)
+        sig = tracking_signals(ref.trajectory, ref.gamma, t, q1, qd1)
+        y = ref.regressor(t, e.t0, sig, qd1)
+        theta = e.theta_hat
+        expected = ref.projection.retract(theta + dt * ref.gamma1 * ref.projection.project(theta, -y * sig.e_v))
+        np.testing.assert_allclose(est.theta, expected, rtol=1e-12, atol=1e-12)

@@ -319,6 +319,7 @@ class BaseLinkEstimator:
         self.projection = projection
         self.gamma1 = g1
         self._adapting = bool(np.any(g1 > 0))
+        self._gamma1_list: list[float] = g1.tolist()
         self.trajectory = trajectory
         self.theta = projection.check_initial(theta0).copy()
         self._theta0 = self.theta.copy()
@@ -389,9 +390,23 @@ class BaseLinkEstimator:
             reset=reset is not None,
         )
         if self._adapting:
-            sig = tracking_signals(self.trajectory, self.gamma, tt, q, v)
-            y = base_link_regressor(tau, v, sig.qr_dot, sig.qr_ddot, self.sign_smoothing)
-            self.theta = self.projection.step(th, self.gamma1, -sig.e_v * y, h)
+            # e_v, qr_dot, qr_ddot (Sec. 5.2.2) and -Y^T e_v with Y in closed form (base_link_regressor)
+            qd, qd_dot, qd_ddot = self.trajectory(tt)
+            lam = self.gamma
+            e = q - qd
+            e_dot = v - qd_dot
+            e_v = e_dot + lam * e
+            qr_dot = qd_dot - lam * e
+            qr_ddot = qd_ddot - lam * e_dot
+            y = [
+                -e_v * qr_ddot,
+                -e_v * (tau * qr_ddot + 0.5 * (v + qr_dot)),
+                e_v,
+                e_v * tau,
+                -e_v * v,
+                -e_v * math.tanh(v / self.sign_smoothing),
+            ]
+            self.theta = self.projection.step(th, self._gamma1_list, y, h)  # (5.93)
         return est
 
 

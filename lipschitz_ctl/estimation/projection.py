@@ -179,7 +179,8 @@ class SmoothProjection:
         self.retractions += 1
         return self.rho + (theta - self.rho) * (target / s) ** (1.0 / self.q)
 
-    def step(self, theta: FloatArray, gamma: FloatArray, y: FloatArray, dt: float) -> FloatArray:
+    def step(self, theta: FloatArray, gamma: FloatArray | Sequence[float], y: FloatArray | Sequence[float],
+             dt: float) -> FloatArray:
         """One explicit-Euler step of theta_dot = Gamma_1 Proj(theta, y) (5.93), then :meth:`retract`.
 
         ``gamma`` holds the diagonal of Gamma_1. Same arithmetic as :meth:`project`
@@ -190,8 +191,8 @@ class SmoothProjection:
         """
         rho, sig, q, eps = self._rho_l, self._sig_l, self.q, self.eps
         th = theta.tolist()
-        yl = y.tolist()
-        gl = gamma.tolist()
+        yl = y.tolist() if isinstance(y, np.ndarray) else list(y)
+        gl = gamma.tolist() if isinstance(gamma, np.ndarray) else list(gamma)
         n = self.n
         z = [(th[i] - rho[i]) / sig[i] for i in range(n)]
         azq1 = [abs(v) ** (q - 1.0) for v in z]
