@@ -136,27 +136,6 @@ class LocalPolynomialBasis:
         """B(t_{r,i+1}, t_{r,i}) of (5.46): block diagonal of A(t_{r,i+1}, t_{r,i}) per parameter."""
         return np.asarray(block_diag(*[shift_matrix(t_next, t_prev, p) for p in self.orders]), dtype=float)
 
-    def coefficients_of(self, values: Sequence[Sequence[float]]) -> FloatArray:
-        """Stack per-parameter coefficient lists [theta_i0, ..., theta_ip_i] into one vector."""
-        if len(values) != self.m:
-            raise ValidationError(f"need coefficients for {self.m} parameters, got {len(values)}")
-        parts = []
-        for i, (v, s) in enumerate(zip(values, self.sizes)):
-            arr = np.asarray(v, dtype=float).reshape(-1)
-            if arr.size != s:
-                raise ValidationError(f"parameter {i} has order {s - 1}: needs {s} coefficients, got {arr.size}")
-            parts.append(arr)
-        return np.concatenate(parts)
-
-    def initial_coefficients(self, theta_star0: Sequence[float]) -> FloatArray:
-        """Coefficients with theta^*(t0) = theta_star0 and all higher coefficients zero."""
-        v = np.asarray(theta_star0, dtype=float).reshape(-1)
-        if v.size != self.m:
-            raise ValidationError(f"theta_star0 must have {self.m} entries, got {v.size}")
-        out = np.zeros(self.n_coeffs)
-        out[list(self.offsets)] = v
-        return out
-
 
 class ResettingWindow:
     """The resetting times t_{r,i} = t_start + i T of (5.45b) and the window bookkeeping.

@@ -18,7 +18,7 @@ The input is white noise of variance ``input_variance`` held for
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -136,7 +136,3 @@ def simulate_example_5_1(
         zf = ad * zf + bd * zk
     return {"t": t, "u": u, "noise": noise, "z": z, "phi": phi, "theta_star": theta}
 
-
-def case_numbers(cases: Mapping[Any, Any]) -> Sequence[int]:
-    """The set numbers defined in a ``cases`` mapping, sorted."""
-    return sorted(int(k) for k in cases)

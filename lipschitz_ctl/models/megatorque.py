@@ -150,11 +150,6 @@ class MegatorqueParams:
             raise ConfigError(f"megatorque config: missing key {exc.args[0]!r} in sections arm/drive") from exc
 
 
-def smooth_sign(v: float, v_s: float) -> float:
-    """tanh(v / v_s): the smoothed sign used for Coulomb friction (documented in the module)."""
-    return math.tanh(v / v_s)
-
-
 def friction(params: MegatorqueParams, qd: Any) -> FloatArray:
     """Joint friction torques f_i = f_vi qd_i + f_ci sgn(qd_i), (5.105), with smoothed sign.
 
