@@ -180,3 +180,9 @@ def test_remark_3_13_weights_and_remark_3_12_amplification() -> None:
         design_are(s, [AreTuning(0.1, 0.5, 0.5, amplification=0.5), TUNINGS[1]])
     with pytest.raises(ValidationError, match=r"eta of subsystem 1 must be > 0"):
         design_are(s, [AreTuning(0.0, 0.5, 0.5), TUNINGS[1]])
+
+
+def test_failing_371_raises_with_numbers() -> None:
+    # η̃_1 = 5: √(λ_max(Q̃_11) + 5) ≈ 2.24 exceeds δ(A_1, √0.5 C_1) ≈ 0.992.
+    with pytest.raises(AssumptionError, match=r"\(3\.71\) violated: subsystem 1: √\(ε3\(λ_max\(Q̃_11\) \+ η̃_1\)\) = 2\.23"):
+        design_are(_system(), [AreTuning(0.1, 5.0, 0.5), TUNINGS[1]])

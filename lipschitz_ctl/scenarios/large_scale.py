@@ -33,6 +33,7 @@ from ..design.decentralized import (
     largest_alpha_are,
 )
 from ..design.decentralized.are_route import prefeedback_gains
+from ..design.decentralized.lmi_route import step1_matrix
 from ..design.decentralized.system import split_block_diag
 from ..errors import ConfigError, LipschitzCtlError
 from ..integrators import rk4_step
@@ -57,6 +58,14 @@ THESIS_ARE: dict[str, Any] = {
 THESIS_LMI: dict[str, Any] = {
     "K_D": [[1.4162, 0.02399, 0, 0, 0], [0, 0, 0.00411, 0.00635, 0.00023]],
     "L_D": [[0.12752, 0], [-0.70268, 0], [0, 0.25635], [0, 0.10646], [0, -1.1093]],
+    "M_bar_D": [[6.9444, -0.00219, 0, 0, 0], [0, 0, 0.02921, 0.05512, -0.01157]],
+    "Y": [
+        [5.0306, -7.50042, 0, 0, 0],
+        [-7.5004, 442.7348, 0, 0, 0],
+        [0, 0, 64.4923, -36.8027, -8.94841],
+        [0, 0, -36.8027, 32.8764, -10.34002],
+        [0, 0, -8.94841, -10.34, 387.4311],
+    ],
     "gamma_i": [38.2554, 6.9444],
     "beta_i": [0.5227, 0.5628],
     "alpha": 0.2,
@@ -375,6 +384,10 @@ def design_large_scale_lmi(cfg: Mapping[str, Any]) -> dict[str, Any]:
         out["certificate_3_21"] = ours.as_dict()
         out["printed_gains_certificate_3_21"] = printed.as_dict()
         out["printed_gains_certified_at_alpha"] = printed.certifies(plant.alpha)
+    Yp = np.asarray(THESIS_LMI["Y"], dtype=float)
+    out["printed_step1_max_eig"] = float(np.max(np.linalg.eigvalsh(
+        step1_matrix(system, 0.5 * (Yp + Yp.T), np.asarray(THESIS_LMI["M_bar_D"]), np.asarray(THESIS_LMI["gamma_i"]))
+    )))
     return out
 
 
@@ -425,6 +438,12 @@ def simulate_large_scale_lmi(cfg: Mapping[str, Any], out: Path) -> ScenarioResul
                                "fixed-gain check; thesis needs α = 0.2"))
         rows.append(Comparison("α certified by (3.21) for our K_D, L_D",
                                res["certificate_3_21"]["alpha_max"], None, "fixed-gain check"))
+    rows.append(Comparison("λ_max(F_opt) (3.28) at the printed Y, M̄_D, γ_i", res["printed_step1_max_eig"], None,
+                           "negative: the printed Step-1 point is feasible, with margin ≈ this"))
+    rows.append(Comparison("(3.42) for subsystem 1 with the printed γ_1, β_1: min(1/√γ_1, 1/√(β_1γ_1))",
+                           float(min(1 / np.sqrt(THESIS_LMI["gamma_i"][0]),
+                                     1 / np.sqrt(THESIS_LMI["beta_i"][0] * THESIS_LMI["gamma_i"][0]))),
+                           THESIS_LMI["alpha"], "printed numbers give 0.162 < α = 0.2: (3.42) as printed fails"))
     K_ours = np.asarray(res["K_D"])
     K_thesis = np.asarray(THESIS_LMI["K_D"])
     rows.append(Comparison("K_D[0,0]", float(K_ours[0, 0]), float(K_thesis[0, 0]),
