@@ -184,5 +184,6 @@ def test_remark_3_13_weights_and_remark_3_12_amplification() -> None:
 
 def test_failing_371_raises_with_numbers() -> None:
     # η̃_1 = 5: √(λ_max(Q̃_11) + 5) ≈ 2.24 exceeds δ(A_1, √0.5 C_1) ≈ 0.992.
-    with pytest.raises(AssumptionError, match=r"\(3\.71\) violated: subsystem 1: √\(ε3\(λ_max\(Q̃_11\) \+ η̃_1\)\) = 2\.23"):
+    pattern = r"\(3\.71\) violated: subsystem 1: √\(ε3\(λ_max\(Q̃_11\) \+ η̃_1\)\) = 2\.23"
+    with pytest.raises(AssumptionError, match=pattern):
         design_are(_system(), [AreTuning(0.1, 5.0, 0.5), TUNINGS[1]])
