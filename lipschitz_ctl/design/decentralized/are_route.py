@@ -430,16 +430,14 @@ def largest_alpha_are(
             return False
         return ok
 
-    lo, hi = 0.0, alpha_max
+    hi = alpha_max
     if holds(hi):
         return hi
-    probe = alpha_max
-    while probe > alpha_max * 1e-9 and not holds(probe):
-        hi = probe
-        probe *= 0.1
-    if not holds(probe):
-        return 0.0
-    lo = probe
+    lo = 0.1 * hi
+    while not holds(lo):  # decade search for a point where the conditions hold
+        hi, lo = lo, 0.1 * lo
+        if lo < alpha_max * 1e-9:
+            return 0.0
     while hi - lo > rtol * hi:
         mid = 0.5 * (lo + hi)
         if holds(mid):
