@@ -10,6 +10,7 @@ it takes about a minute (or the largest N listed).
 
 from __future__ import annotations
 
+import resource
 import time
 import tracemalloc
 from collections.abc import Callable
@@ -66,6 +67,11 @@ def measure(fn: Callable[[], Any]) -> tuple[float, float, Any]:
     return seconds, peak / 2**20, out
 
 
+def peak_rss_mib() -> float:
+    """Peak resident set size of this process so far (Linux: ru_maxrss in KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def run(quick: bool = False) -> BenchResult:
     rows: list[list[Any]] = []
     summary: dict[str, float] = {}
@@ -73,7 +79,7 @@ def run(quick: bool = False) -> BenchResult:
         s = random_system(N, seed=N, check_are=True)
         sec, mib, d = measure(lambda s=s: design_are(s, TUNING))
         assert all(c.satisfied for c in d.conditions if c.required)
-        rows.append(["ARE (3.58)/(3.59)", N, s.n, sec, sec / N * 1e3, mib, "all conditions hold", "-"])
+        rows.append(["ARE (3.58)/(3.59)", N, s.n, sec, sec / N * 1e3, mib, peak_rss_mib(), "all conditions hold", "-"])
         summary[f"are_N{N}_s"] = sec
     budget = 60.0
     for N in (2, 5) if quick else (2, 5, 10, 20, 30, 40):
@@ -85,20 +91,21 @@ def run(quick: bool = False) -> BenchResult:
         except Exception as exc:  # report, do not hide: the table shows the failure
             status, alpha = f"failed: {type(exc).__name__}", float("nan")
         sec = time.perf_counter() - t0
-        rows.append(["LMI (3.40)/(3.41)", N, s.n, sec, sec / N * 1e3, float("nan"), status, alpha])
+        rows.append(["LMI (3.40)/(3.41)", N, s.n, sec, sec / N * 1e3, float("nan"), peak_rss_mib(), status, alpha])
         summary[f"lmi_N{N}_s"] = sec
         if sec > budget:
             break
     return BenchResult(
         title="Decentralized design vs number of subsystems N (orders 2-5)",
-        columns=["route", "N", "n = Σnᵢ", "time [s]", "per subsystem [ms]", "peak traced memory [MiB]", "status",
-                 "LMI α certified"],
+        columns=["route", "N", "n = Σnᵢ", "time [s]", "per subsystem [ms]", "traced peak [MiB]",
+                 "process peak RSS [MiB]", "status", "LMI α certified"],
         rows=rows,
         summary={"decentralized": summary},
         notes=[
             "ARE route: one (3.58) + one (3.59) + two δ evaluations per subsystem; linear in N.",
             "LMI route: Clarabel, two SDPs with matrices of size n + N and 3n + N; stops after the first N over 60 s.",
-            "memory: peak of Python/numpy allocations under tracemalloc (second run); LMI memory not traced.",
+            "memory: 'traced peak' = Python/numpy allocations of one ARE design under tracemalloc (second run); "
+            "'process peak RSS' = ru_maxrss so far (monotone; the solver's own allocations show only there).",
         ],
     )
 
