@@ -211,5 +211,80 @@ def test_estimator_update_is_the_projected_gradient_of_Y(rng: np.random.Generato
         sig = tracking_signals(ref.trajectory, ref.gamma, t, q1, qd1)
         y = ref.regressor(t, e.t0, sig, qd1)
         theta = e.theta_hat
-        expected = ref.projection.retract(theta + dt * ref.gamma1 * ref.projection.project(theta, -y * sig.e_v))
+        expected = ref.projection.retract(theta + dt * ref.gamma1 * ref.projection.project(theta, -y * sig.e_v),
+                                          ref.gamma1)
         np.testing.assert_allclose(est.theta, expected, rtol=1e-12, atol=1e-12)
+
+
+def _one_dof_tv(cfg: dict, seconds: float, inertia, disturbance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """1-DOF base link I(t) qdd + dI/dt qd = tau + d(t) (5.102) without friction, exact velocity, RK4.
+
+    ``inertia(t)`` returns (I, dI/dt). Starts on the trajectory. Returns (e1, theta_star, t).
+    """
+    est = BaseLinkEstimator.from_config(cfg)
+    ctl = AdaptiveBaseController.from_config(cfg)
+    traj = DesiredTrajectory.from_config(cfg)
+    x = [0.0, 0.5 * math.pi]
+    dt = 0.002
+    n = round(seconds / dt)
+    err, ts = np.zeros(n), np.zeros((n, 4))
+    for k in range(n):
+        t = k * dt
+        e = est.step(t, dt, x[0], x[1])
+        tau = min(240.0, max(-240.0, ctl.step(t, dt, x[0], x[1], e)))
+        ts[k] = e.theta_star
+        h = dt / 4
+
+        def acc(s: float, v: float, tau: float = tau) -> float:
+            i, idot = inertia(s)
+            return (tau + disturbance(s) - idot * v) / i
+
+        for j in range(4):
+            s = t + j * h
+            k1 = acc(s, x[1])
+            k2 = acc(s + h / 2, x[1] + h / 2 * k1)
+            k3 = acc(s + h / 2, x[1] + h / 2 * k2)
+            k4 = acc(s + h, x[1] + h * k3)
+            x[0] += h * x[1] + h * h / 6 * (k1 + k2 + k3)
+            x[1] += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        err[k] = x[0] - traj(t + dt)[0]
+    return err, ts, np.arange(n) * dt
+
+
+def _cos2_inertia(w: float):
+    # I(t) = p1 - p2 - (p3^2/p2) cos^2(w t) of (5.103) for an elbow turning at w rad/s: mean 3.14375, p-p 0.1125
+    a = 0.15**2 / 0.2
+    return lambda s: (3.2 - a * math.cos(w * s) ** 2, 2 * a * w * math.cos(w * s) * math.sin(w * s))
+
+
+def test_printed_gains_track_a_time_varying_inertia() -> None:
+    # The estimator and the regressor Y = Y1 Lambda + Y2 dLambda/dt are right: with I(t) as the only unknown
+    # variation (elbow at 6 rad/s, d = 0) the printed Gamma_1 keeps I_hat at the true mean and halves the error.
+    frozen = copy.deepcopy(CFG)
+    frozen["estimator"]["gamma1"] = [0.0] * 6
+    e_ad, ts, t = _one_dof_tv(CFG, 12.0, _cos2_inertia(6.0), lambda s: 0.0)
+    e_off, _, _ = _one_dof_tv(frozen, 12.0, _cos2_inertia(6.0), lambda s: 0.0)
+    last = t >= 6.0
+    assert np.mean(ts[last, 0]) == pytest.approx(3.14375, abs=0.05)  # I_hat(t) mean (theta0 gives 3.4)
+    rms_ad = float(np.sqrt(np.mean(e_ad[last] ** 2)))
+    rms_off = float(np.sqrt(np.mean(e_off[last] ** 2)))
+    assert rms_ad < 0.6 * rms_off
+
+
+def test_printed_gains_cannot_follow_a_fast_disturbance() -> None:
+    # Why the printed gains give no benefit on the arm: the robust term (5.97) makes the loop stiff
+    # (K_eff ~ K_v + k_d/eps0 + ...), so d0, d1 adapt with a bandwidth ~ Gamma_1[d0]/K_eff ~ 0.2 rad/s.
+    # A 2 rad/s disturbance of 50 N m is not learnt (d_hat error ~ std(d)); Gamma_1[d0] = 3e4 learns it.
+    fast = copy.deepcopy(CFG)
+    fast["estimator"]["gamma1"] = CFG["sim"]["documented_gamma1"]
+
+    def dist(s: float) -> float:
+        return 50.0 * math.sin(2.0 * s)
+
+    const = _cos2_inertia(0.0)
+    for cfg, lo, hi in ((CFG, 0.9, 1.2), (fast, 0.0, 0.2)):
+        _, ts, t = _one_dof_tv(cfg, 6.0, const, dist)
+        last = t >= 3.0
+        d = np.array([dist(s) for s in t[last]])
+        ratio = float(np.sqrt(np.mean((ts[last, 1] - d) ** 2)) / np.std(d))
+        assert lo < ratio < hi

@@ -99,6 +99,55 @@ def test_fast_step_equals_vector_form(rng: np.random.Generator) -> None:
         th = pr.rho + pr.sigma * rng.uniform(-0.98, 0.98, size=6) * rng.uniform(0.5, 1.0)
         y = rng.normal(size=6) * pr.sigma
         dt = rng.uniform(1e-3, 0.05)
-        expected = ref.retract(th + dt * gamma * ref.project(th, y))
+        expected = ref.retract(th + dt * gamma * ref.project(th, y), gamma)
         np.testing.assert_allclose(pr.step(th, gamma, y, dt), expected, rtol=1e-12, atol=1e-12)
     assert pr.retractions == ref.retractions > 0
+
+
+def test_retraction_never_moves_a_coordinate_with_zero_gain() -> None:
+    # Regression: the old radial retraction towards rho moved every coordinate; with Gamma_1 = 0 on I0, I1
+    # a d0 pushed against its bound dragged I0_hat from 3.4 towards the box centre 5.5.
+    pr = _proj()
+    gamma = np.array([0.0, 0.0, 3e4, 3e5, 5.0, 10.0])
+    th = pr.check_initial([3.4, 0, 99.0, 0, 0.2, 1.0])
+    push = np.array([50.0, 5.0, 1.0, 0.5, 0.1, 0.1])  # drives d0 out of the box
+    for _ in range(500):
+        th = pr.step(th, gamma, push, 0.002)
+        assert pr.value(th) <= 1.0 + 1e-9
+    assert pr.retractions > 0
+    assert th[0] == 3.4 and th[1] == 0.0  # untouched, exactly
+    assert pr.value(th) == pytest.approx(1.0, abs=1e-6)  # sits on {P = 1}, the edge of the invariant set
+
+
+def test_retraction_lands_on_the_boundary_along_the_weighted_normal(rng: np.random.Generator) -> None:
+    pr = _proj(q=4.0)
+    w = np.array([1.0, 0.0, 2.0, 1.0, 0.5, 0.0]) * pr.sigma**2  # gains in the range of Gamma_1 / sigma^2 ~ 1
+    for _ in range(50):
+        z = rng.uniform(-1, 1, size=6)
+        z[[1, 5]] *= 0.2  # the fixed coordinates alone stay well inside
+        z *= (1.3 / np.sum(np.abs(z) ** 4)) ** 0.25  # sum |z|^q = 1.3: outside {P <= 1}
+        th = pr.rho + pr.sigma * z
+        out = pr.retract(th, w)
+        assert pr.value(out) == pytest.approx(1.0, abs=1e-8)
+        np.testing.assert_array_equal(out[[1, 5]], th[[1, 5]])
+        step = (th - out)[w > 0]
+        normal = (w * pr.gradient(th))[w > 0]  # straight back along W nabla P of the outside point
+        np.testing.assert_allclose(step / np.linalg.norm(step), normal / np.linalg.norm(normal), atol=1e-9)
+    inside = pr.rho + 0.1 * pr.sigma
+    assert pr.retract(inside, w) is inside
+    # very unequal weights: the weighted normal line can miss {P = 1}; the fallback still lands on it
+    w_bad = np.array([1.0, 0.0, 2.0, 1.0, 0.5, 0.0])
+    z = np.array([0.6, 0.05, 0.9, 0.5, -0.8, 0.02])
+    z *= (1.3 / np.sum(np.abs(z) ** 4)) ** 0.25
+    th = pr.rho + pr.sigma * z
+    out = pr.retract(th, w_bad)
+    assert pr.value(out) == pytest.approx(1.0, abs=1e-8)
+    np.testing.assert_array_equal(out[[1, 5]], th[[1, 5]])
+
+
+def test_retraction_impossible_when_fixed_coordinates_are_outside() -> None:
+    pr = _proj()
+    th = pr.rho.copy()
+    th[0] = pr.rho[0] + 0.999 * pr.sigma[0]
+    with pytest.raises(ValidationError, match="coordinates with zero weight give sum"):
+        pr.retract(th, [0.0, 1.0, 1.0, 1.0, 1.0, 1.0])

@@ -290,7 +290,8 @@ class BaseLinkEstimator:
     Discretization: at ``step(t, dt, ...)`` the window is advanced (and reset if
     ``t`` entered a new one), the estimate at ``t`` is returned, and theta_hat is
     advanced to ``t + dt`` by one explicit-Euler step of (5.93) using the signals
-    at ``t`` (followed by the projection's discrete-time retraction).
+    at ``t`` (followed by the projection's discrete-time retraction along the
+    Gamma_1-weighted normal, which never moves a coordinate with a zero gain).
     Inputs are the measured base position and the drive's velocity; nothing else.
     """
 
@@ -374,7 +375,11 @@ class BaseLinkEstimator:
             raise ValidationError(f"time must be non-decreasing: t = {tt} is before window start {self.window.t0}")
         reset = self.window.advance(tt)
         if reset is not None:
-            self.theta = self.projection.retract(self.basis.B(reset[1], reset[0]) @ self.theta)
+            shifted = self.basis.B(reset[1], reset[0]) @ self.theta
+            # pull back onto {P <= 1} only along coordinates that adapt or that the reset moved
+            w = [g if g > 0.0 else (1.0 if a != b else 0.0)
+                 for g, a, b in zip(self._gamma1_list, shifted.tolist(), self.theta.tolist())]
+            self.theta = self.projection.retract(shifted, w)
             self.resets += 1
         t0 = self.window.t0
         tau = tt - t0

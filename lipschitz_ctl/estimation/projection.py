@@ -14,9 +14,15 @@ Discrete time: the laws here are integrated by explicit Euler at the control
 period. A finite step can overshoot {P <= 1} slightly, and (5.93) as printed
 multiplies the projected vector by Gamma_1, which for a non-scalar Gamma_1 can
 re-introduce an outward component. :meth:`SmoothProjection.retract` therefore
-scales theta - rho back onto {P = 1} whenever a step ends outside it (a radial
-retraction towards rho, a no-op in the continuous-time limit); the number of
-such corrections is counted so runs can report it.
+pulls a point that ended outside {P <= 1} back onto {P = 1} along the
+Gamma_1-weighted outward normal, theta - lambda Gamma_1 nabla P (lambda >= 0 by
+Newton's method on the convex function of lambda), a no-op in the
+continuous-time limit. Weighting by Gamma_1 keeps every coordinate with a zero
+gain exactly where it is, and the normal direction moves mainly the coordinates
+that are near their own bounds. (A radial retraction towards rho, used before,
+moved every coordinate in proportion to its distance from the box centre: with
+Gamma_1 = 0 on I0, I1 a d0 at its bound dragged I0_hat from 3.4 to 4.4 over the
+30-s Megatorque run.) The number of corrections is counted so runs can report it.
 """
 
 from __future__ import annotations
@@ -165,23 +171,66 @@ class SmoothProjection:
             return y
         return y - (pv * gy / float(g @ g)) * g
 
-    def retract(self, theta: FloatArray) -> FloatArray:
-        """Pull ``theta`` radially towards rho onto {P = 1} if a discrete step left {P <= 1}.
+    def retract(self, theta: FloatArray, weights: FloatArray | Sequence[float] | None = None) -> FloatArray:
+        """Pull ``theta`` back onto {P = 1} along the weighted normal if a discrete step left {P <= 1}.
 
-        Sum |z_i|^q is homogeneous of degree q in z = (theta - rho) / sigma, so the
-        scale factor is ((1 - eps/2) / sum)^(1/q). Counts each correction in
-        :attr:`retractions`.
+        The point moves to theta - lambda W nabla S(theta), W = diag(``weights``)
+        (the diagonal of Gamma_1; all ones if None), S = sum |z_i|^q, with the
+        smallest lambda >= 0 that gives S = 1 - eps/2 ({P = 1}). S along that
+        line is convex in lambda, so Newton's method from lambda = 0 increases
+        monotonically to that root. Coordinates with a zero weight never move.
+        If the line does not reach {P = 1} (the weighted direction is nearly
+        tangent), the weighted coordinates are scaled towards rho instead, with
+        the factor that puts S on 1 - eps/2 (closed form, S is homogeneous in z).
+        Counts each correction in :attr:`retractions`.
+
+        Raises
+        ------
+        ValidationError
+            If the coordinates with zero weight alone already lie outside {P <= 1}
+            (no motion of the others can bring theta back).
         """
-        s = self._ratio_sum(theta)
+        th = theta.tolist() if isinstance(theta, np.ndarray) else [float(v) for v in theta]
+        w = [1.0] * self.n if weights is None else (
+            weights.tolist() if isinstance(weights, np.ndarray) else [float(v) for v in weights])
+        out = self._retract(th, w)
+        return theta if out is None else np.array(out)
+
+    def _retract(self, th: list[float], w: list[float]) -> list[float] | None:
+        rho, sig, q, n = self._rho_l, self._sig_l, self.q, self.n
         target = 1.0 - 0.5 * self.eps
+        z = [(th[i] - rho[i]) / sig[i] for i in range(n)]
+        s = sum(abs(v) ** q for v in z)
         if s <= target:
-            return theta
+            return None
         self.retractions += 1
-        return self.rho + (theta - self.rho) * (target / s) ** (1.0 / self.q)
+        # direction in z coordinates: dz_i = w_i (dS/dtheta_i) / sigma_i, dS/dtheta_i = q sgn(z_i)|z_i|^(q-1)/sigma_i
+        dz = [w[i] * q * math.copysign(abs(z[i]) ** (q - 1.0), z[i]) / (sig[i] * sig[i]) for i in range(n)]
+        lam = 0.0
+        g_prev = math.inf
+        for _ in range(50):
+            zl = [z[i] - lam * dz[i] for i in range(n)]
+            g = sum(abs(v) ** q for v in zl) - target
+            if g <= 1e-12 * target:
+                return [rho[i] + sig[i] * zl[i] for i in range(n)]
+            dg = -q * sum(math.copysign(abs(zl[i]) ** (q - 1.0), zl[i]) * dz[i] for i in range(n))
+            if dg >= 0.0 or g >= g_prev:
+                break  # passed the line's minimum, which lies above {P = 1}: no root on this line
+            g_prev = g
+            lam -= g / dg
+        fixed = sum(abs(z[i]) ** q for i in range(n) if w[i] == 0.0)
+        free = s - fixed
+        if fixed > target or free <= 0.0:
+            raise ValidationError(
+                f"cannot retract onto {{P <= 1}}: the coordinates with zero weight give sum |z|^q = {fixed:.6g} "
+                f"> 1 - eps/2 = {target}"
+            )
+        f = ((target - fixed) / free) ** (1.0 / q)
+        return [rho[i] + sig[i] * z[i] * (f if w[i] != 0.0 else 1.0) for i in range(n)]
 
     def step(self, theta: FloatArray, gamma: FloatArray | Sequence[float], y: FloatArray | Sequence[float],
              dt: float) -> FloatArray:
-        """One explicit-Euler step of theta_dot = Gamma_1 Proj(theta, y) (5.93), then :meth:`retract`.
+        """One explicit-Euler step of theta_dot = Gamma_1 Proj(theta, y) (5.93), then :meth:`retract` with W = Gamma_1.
 
         ``gamma`` holds the diagonal of Gamma_1. Same arithmetic as :meth:`project`
         and :meth:`retract`, written with Python floats: for the handful of
@@ -206,10 +255,5 @@ class SmoothProjection:
                 k = pv * gy / sum(v * v for v in g)
                 yl = [yl[i] - k * g[i] for i in range(n)]
         new = [th[i] + dt * gl[i] * yl[i] for i in range(n)]
-        s_new = sum(abs((new[i] - rho[i]) / sig[i]) ** q for i in range(n))
-        target = 1.0 - 0.5 * eps
-        if s_new > target:
-            self.retractions += 1
-            f = (target / s_new) ** (1.0 / q)
-            new = [rho[i] + (new[i] - rho[i]) * f for i in range(n)]
-        return np.array(new)
+        out = self._retract(new, gl)
+        return np.array(new if out is None else out)
