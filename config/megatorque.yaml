@@ -23,6 +23,9 @@ sim:
   compare_no_adaptation: true # also run with Gamma_1 = 0 and with fast_gamma1 to show what the estimator does
   # ours: faster d adaptation (the printed Gamma_1 cannot follow d(t) at ~20 rad/s)
   fast_gamma1: [20.0, 20.0, 10000.0, 100000.0, 5.0, 10.0]
+  # ours, reported in metrics "adaptation_off.documented": d-channel fast enough for d(t) at 20 rad/s
+  # (d-loop ~100 rad/s), I not adapted (not separately identifiable from a fast d_hat on this trajectory)
+  documented_gamma1: [0.0, 0.0, 30000.0, 300000.0, 5.0, 10.0]
   phase1_window: [12.0, 16.0] # where the elbow speed / d amplitude of phase 1 are averaged, s
   phase2_window: [26.0, 30.0]
 trajectory:

@@ -12,7 +12,7 @@ import pytest
 from lipschitz_ctl.cli import main
 from lipschitz_ctl.config import load_scenario_config
 from lipschitz_ctl.scenarios import get_scenario
-from lipschitz_ctl.scenarios.megatorque import run_closed_loop, tracking_metrics
+from lipschitz_ctl.scenarios.megatorque import adaptation_off_metrics, run_closed_loop, tracking_metrics
 
 CFG = load_scenario_config("megatorque")
 
@@ -71,9 +71,17 @@ def test_simulate_writes_figures_and_metrics(tmp_path: Path, capsys: pytest.Capt
     for key in ("peak_abs_e1", "rms_e1", "peak_abs_e1_per_second", "peak_abs_tau1"):
         assert key in m["adaptive"] and key in m["ideal"]
     for key in ("I_mean", "I_peak_to_peak", "d_amplitude", "elbow_speed_phase1", "elbow_speed_phase2",
-                "estimates_in_box", "no_adaptation", "fast_adaptation", "adaptation_effect"):
+                "estimates_in_box", "no_adaptation", "fast_adaptation", "adaptation_effect", "adaptation_off"):
         assert key in m
     assert m["estimates_in_box"] is True
+    off = m["adaptation_off"]
+    for label in ("printed", "documented"):
+        for key in ("gamma1", "peak_abs_e1", "rms_e1", "rms_ratio", "peak_ratio", "I_hat_mean", "d_hat_rms_error"):
+            assert key in off[label]
+        assert off[label]["rms_ratio"] == pytest.approx(off[label]["rms_e1"] / off["gamma1_zero"]["rms_e1"])
+    assert off["printed"]["gamma1"] == CFG["estimator"]["gamma1"]
+    assert off["printed"]["rms_e1"] == m["adaptive"]["rms_e1"]
+    assert off["gamma1_zero"]["rms_e1"] == m["no_adaptation"]["rms_e1"]
     assert len(m["adaptive"]["peak_abs_e1_per_second"]) == 3
     pngs = sorted(p.name for p in out.glob("fig5_*.png"))
     assert len(pngs) == 7 and pngs[0].startswith("fig5_10") and pngs[-1].startswith("fig5_9")
@@ -90,3 +98,28 @@ def test_unknown_controller_kind_is_rejected() -> None:
 
     with pytest.raises(ConfigError, match="controller kind must be 'adaptive' or 'ideal', got 'pid'"):
         run_closed_loop(CFG, "pid")  # type: ignore[arg-type]
+
+
+def test_documented_gains_make_the_estimator_matter_on_the_arm() -> None:
+    # With sim.documented_gamma1 (d-channel fast enough for d(t) at ~20 rad/s) turning adaptation off
+    # degrades tracking several times over and d_hat follows d(t); I is not adapted and must stay at theta0
+    # exactly (the old radial retraction moved it when d0 reached its bound).
+    cfg = copy.deepcopy(CFG)
+    cfg["sim"]["t_final"] = 8.0
+    frozen = copy.deepcopy(cfg)
+    frozen["estimator"]["gamma1"] = [0.0] * 6
+    doc = copy.deepcopy(cfg)
+    doc["estimator"]["gamma1"] = CFG["sim"]["documented_gamma1"]
+    off_tr, on_tr = run_closed_loop(frozen, "adaptive"), run_closed_loop(doc, "adaptive")
+    lower = np.array(CFG["estimator"]["lower"])
+    upper = np.array(CFG["estimator"]["upper"])
+    block = adaptation_off_metrics(off_tr, [(doc["estimator"]["gamma1"], on_tr)], lower, upper, labels=("documented",))
+    m = block["documented"]
+    assert m["rms_ratio"] < 0.5 and m["peak_ratio"] < 0.5
+    assert m["rms_e1"] == pytest.approx(tracking_metrics(on_tr)["rms_e1"])
+    assert block["gamma1_zero"]["rms_e1"] == pytest.approx(tracking_metrics(off_tr)["rms_e1"])
+    assert m["d_hat_rms_error"] < 0.5 * m["d_std"]
+    assert m["estimates_in_box"]
+    assert on_tr.theta_hat is not None
+    assert np.all(on_tr.theta_hat[:, 0] == CFG["estimator"]["theta0"][0])
+    assert np.all(on_tr.theta_hat[:, 1] == 0.0)

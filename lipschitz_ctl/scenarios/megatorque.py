@@ -23,8 +23,27 @@ e1 = q1 - q_d1 at t_k (it differs from the measured one by at most one resolver
 count, 4e-5 rad).
 
 Besides the thesis's two runs, the scenario repeats the adaptive run with the
-estimator frozen (Gamma_1 = 0) and with a faster disturbance adaptation
-(``sim.fast_gamma1``), so the metrics show what the estimator contributes.
+estimator frozen (Gamma_1 = 0), with a faster disturbance adaptation
+(``sim.fast_gamma1``) and with the documented gain choice
+(``sim.documented_gamma1``), so the metrics show what the estimator
+contributes: block ``adaptation_off`` compares the printed and the documented
+Gamma_1 with Gamma_1 = 0 (peak/RMS |e1| and their ratios) and reports how well
+I_hat and d_hat follow I(t) and d(t).
+
+Why the printed Gamma_1 gives no benefit in simulation (measured, see the
+Chapter 5 decisions): with the robust term (5.97) the loop is stiff,
+K_eff = K_v + (k_d + k_dtheta_dot ||Y2||) / eps0 ~ 300-550 N m s/rad, so the
+d-coefficients adapt with a bandwidth of about Gamma_1[d0] / K_eff ~ 0.2 rad/s,
+far below the ~20-40 rad/s content of d(t) at tau2 = 4 N m (a first-order
+polynomial on T = 0.1 s windows cannot represent that d(t) either: Taylor
+residual ~25 N m RMS); the unestimated residual then biases the estimates:
+-e_v qr_ddot contains +Gamma e_v e_dot, whose mean is Gamma <e_dot^2> >= 0, and
+the slowly excited I1 (its regressor carries the factor t - t0 <= T) is
+integrated into I0 by every reset (5.96). The documented gains raise the
+d-channel to Gamma_1[d0] = 3e4 (d-loop natural frequency sqrt(3e4 / I) ~ 100 rad/s)
+and leave I at its initial value: with a fast d_hat, d_hat absorbs the I-error
+term I_tilde qdd_d, so I is not separately identifiable on this trajectory and
+I_hat drifts to its bound without changing the tracking.
 """
 
 from __future__ import annotations
@@ -56,7 +75,15 @@ FloatArray = NDArray[np.float64]
 NAME = "megatorque"
 Kind = Literal["adaptive", "ideal"]
 
-__all__ = ["SCENARIOS", "ClosedLoopTrace", "run_closed_loop", "simulate", "tracking_metrics"]
+__all__ = [
+    "SCENARIOS",
+    "ClosedLoopTrace",
+    "adaptation_off_metrics",
+    "estimator_metrics",
+    "run_closed_loop",
+    "simulate",
+    "tracking_metrics",
+]
 
 
 @dataclass
@@ -195,6 +222,51 @@ def _window_mean(tr: ClosedLoopTrace, values: FloatArray, window: Any) -> tuple[
     return float(np.mean(values[m])), m
 
 
+def estimator_metrics(tr: ClosedLoopTrace, *, after: float = 2.0) -> dict[str, float]:
+    """How well the estimate follows the truth after ``after`` s: mean I_hat, RMS of d_hat - d, std of d.
+
+    ``d_hat_rms_error`` below ``d_std`` means d_hat follows d(t) better than the best
+    constant would; equal means d_hat has learnt nothing of d's variation.
+    """
+    if tr.theta_star is None:
+        raise ConfigError("estimator metrics need an adaptive run (theta_star recorded)")
+    m = tr.t >= after - 1e-12
+    return {
+        "I_hat_mean": float(np.mean(tr.theta_star[m, 0])),
+        "I_mean": float(np.mean(tr.I_true[m])),
+        "d_hat_rms_error": float(np.sqrt(np.mean((tr.theta_star[m, 1] - tr.d_true[m]) ** 2))),
+        "d_std": float(np.std(tr.d_true[m])),
+    }
+
+
+def adaptation_off_metrics(frozen: ClosedLoopTrace, runs: list[tuple[list[float], ClosedLoopTrace]],
+                           lower: FloatArray, upper: FloatArray, *, labels: tuple[str, ...]) -> dict[str, Any]:
+    """The effect of turning adaptation off (Gamma_1 = 0) for each gain set in ``runs``.
+
+    Returns ``{"gamma1_zero": {peak_abs_e1, rms_e1}, label: {gamma1, peak_abs_e1, rms_e1,
+    rms_ratio, peak_ratio, estimates_in_box, I_hat_mean, I_mean, d_hat_rms_error, d_std}}``;
+    the ratios are (with adaptation) / (Gamma_1 = 0), after the first 2-s cycle, so a ratio
+    below 1 means the estimator improves tracking.
+    """
+    if len(labels) != len(runs):
+        raise ConfigError(f"need one label per run, got {len(labels)} labels for {len(runs)} runs")
+    base = tracking_metrics(frozen)
+    out: dict[str, Any] = {"gamma1_zero": {"peak_abs_e1": base["peak_abs_e1"], "rms_e1": base["rms_e1"]}}
+    for label, (gain, tr) in zip(labels, runs):
+        m = tracking_metrics(tr)
+        assert tr.theta_hat is not None
+        out[label] = {
+            "gamma1": [float(g) for g in gain],
+            "peak_abs_e1": m["peak_abs_e1"],
+            "rms_e1": m["rms_e1"],
+            "rms_ratio": m["rms_e1"] / base["rms_e1"],
+            "peak_ratio": m["peak_abs_e1"] / base["peak_abs_e1"],
+            "estimates_in_box": bool(np.all((tr.theta_hat > lower) & (tr.theta_hat < upper))),
+            **estimator_metrics(tr),
+        }
+    return out
+
+
 def _with_gamma1(cfg: Mapping[str, Any], gamma1: Any) -> dict[str, Any]:
     out = copy.deepcopy(dict(cfg))
     out["estimator"]["gamma1"] = list(gamma1)
@@ -293,10 +365,17 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
             "fast_gains_rms_ratio": fm["rms_e1"] / base["rms_e1"],
             "fast_gains_peak_ratio": fm["peak_abs_e1"] / base["peak_abs_e1"],
         }
+        documented_gain = get(cfg, "sim.documented_gamma1")
+        documented = run_closed_loop(_with_gamma1(cfg, documented_gain), "adaptive")
+        metrics["adaptation_off"] = adaptation_off_metrics(
+            frozen, [(list(get(cfg, "estimator.gamma1")), ad), (list(documented_gain), documented)],
+            lower, upper, labels=("printed", "documented"),
+        )
         notes.append(
             "ratios < 1 mean the estimator improves tracking over Gamma_1 = 0: "
             f"printed Gamma_1 rms ratio {metrics['adaptation_effect']['printed_gains_rms_ratio']:.3f}, "
-            f"fast Gamma_1 {metrics['adaptation_effect']['fast_gains_rms_ratio']:.3f}"
+            f"fast Gamma_1 {metrics['adaptation_effect']['fast_gains_rms_ratio']:.3f}, "
+            f"documented Gamma_1 {metrics['adaptation_off']['documented']['rms_ratio']:.3f}"
         )
 
     out_dir.mkdir(parents=True, exist_ok=True)
