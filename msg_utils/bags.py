@@ -14,6 +14,7 @@ summary and end magic and often no ``metadata.yaml``; rosbags refuses it.
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,11 +40,17 @@ class BagWriter:
         Bag directory; must not exist yet.
     topics
         ``topic -> (msgtype, rclpy QoSProfile)`` of every topic to record.
+    chunk_bytes
+        Close an MCAP chunk once it holds this many bytes (rosbags' own
+        threshold is 1 MiB). A recorder killed without a clean close loses at
+        most the open chunk, so smaller chunks lose less; 256 KiB costs one
+        chunk index entry per ~2,000 joint states.
     """
 
     path: Path
     topics: Mapping[str, tuple[str, object]]
     counts: dict[str, int] = field(default_factory=dict)
+    chunk_bytes: int = 256 * 1024
 
     def __post_init__(self) -> None:
         self.path = Path(self.path)
@@ -83,6 +90,10 @@ class BagWriter:
             raise BagError(f"topic {topic!r} was not registered in bag {self.path}; known {sorted(self._conns)}")
         self._writer.write(conn, int(timestamp_ns), data)  # type: ignore[attr-defined]
         self.counts[topic] += 1
+        storage = self._writer.storage  # type: ignore[attr-defined]
+        chunk = getattr(storage, "chunk", None)
+        if chunk is not None and chunk.bio.tell() > self.chunk_bytes:
+            storage.close_chunk()
 
     def close(self) -> None:
         """Write the MCAP summary and ``metadata.yaml`` (idempotent)."""
@@ -193,7 +204,7 @@ def recover_raw(path: Path | str, topics: Sequence[str] | None = None) -> Recove
         except Exception as exc:  # mcap raises several types for a cut file
             from mcap.exceptions import EndOfFile
 
-            if isinstance(exc, EndOfFile):
+            if isinstance(exc, (EndOfFile, struct.error)):  # a record cut short by the end of the file
                 error = f"{f.name} ends inside a record after {len(out)} complete messages (truncated)"
             else:
                 error = f"{f.name} is corrupt after {len(out)} complete messages ({type(exc).__name__}: {exc})"

@@ -85,22 +85,33 @@ def read_joint_state(msg: object, expected_names: Sequence[str]) -> JointSample:
     """
     names = tuple(msg.name)  # type: ignore[attr-defined]
     expected = tuple(expected_names)
-    if set(names) != set(expected) or len(names) != len(expected):
+    if names != expected and (set(names) != set(expected) or len(names) != len(expected)):
         raise MalformedMessageError(f"JointState names {list(names)} do not match the expected joints {list(expected)}")
-    order = [names.index(n) for n in expected]
     n = len(names)
     arrays = []
     for label in ("position", "velocity", "effort"):
-        raw = np.asarray(getattr(msg, label), dtype=float)
+        raw = _as_float_array(getattr(msg, label))
         if label == "effort" and raw.size == 0:
             raw = np.zeros(n)
         if raw.shape != (n,):
             raise MalformedMessageError(f"JointState {label} has length {raw.size}, expected {n}")
-        if not np.all(np.isfinite(raw)):
+        if not math.isfinite(float(raw.sum())) and not np.all(np.isfinite(raw)):
             raise MalformedMessageError(f"JointState {label} holds NaN/Inf: {raw.tolist()}")
-        arrays.append(raw[order])
+        arrays.append(raw)
+    if names != expected:
+        order = [names.index(nm) for nm in expected]
+        arrays = [a[order] for a in arrays]
     stamp = stamp_to_sec(msg.header.stamp)  # type: ignore[attr-defined]
     return JointSample(expected, arrays[0], arrays[1], arrays[2], stamp)
+
+
+def _as_float_array(values: object) -> FloatArray:
+    """A float64 copy of a message field (``array.array('d')`` from rclpy: via the buffer, fast)."""
+    import array
+
+    if isinstance(values, array.array) and values.typecode == "d":
+        return np.frombuffer(values, dtype=np.float64).copy()
+    return np.asarray(values, dtype=float)
 
 
 def make_array(labels: Sequence[str], values: Sequence[float] | FloatArray, stamp: float) -> object:
@@ -142,13 +153,13 @@ def read_array(msg: object, expected_labels: Sequence[str]) -> tuple[FloatArray,
     if labels != want:
         raise MalformedMessageError(f"Float64MultiArray labels {list(labels)} do not match the expected {list(want)}")
     dim = msg.layout.dim[0]  # type: ignore[attr-defined]
-    data = np.asarray(msg.data, dtype=float)  # type: ignore[attr-defined]
+    data = _as_float_array(msg.data)  # type: ignore[attr-defined]
     if dim.size != len(want) or data.size != len(want) or msg.layout.data_offset != 0:  # type: ignore[attr-defined]
         raise MalformedMessageError(
             f"Float64MultiArray has size {dim.size}, {data.size} data and offset "
             f"{msg.layout.data_offset}; expected {len(want)}, {len(want)} and 0"  # type: ignore[attr-defined]
         )
-    if not np.all(np.isfinite(data)):
+    if not math.isfinite(float(data.sum())) and not np.all(np.isfinite(data)):
         raise MalformedMessageError(f"Float64MultiArray holds NaN/Inf: {data.tolist()}")
     return data[:-1].copy(), float(data[-1])
 

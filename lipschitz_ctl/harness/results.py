@@ -30,7 +30,9 @@ def timing_metrics(loop: Loop) -> dict[str, Any]:
     out: dict[str, Any] = {"mode": loop.opts.mode, "ticks": n, "wall_time_s": loop.wall_s}
     fresh = np.asarray(lg.fresh, dtype=bool)
     # a missed tick: the command for the sample before it was not there when the period ended
-    out["missed_ticks"] = int(np.count_nonzero(~fresh))
+    # (+ whole periods the real-time timer fell behind, integrated without a new sample)
+    out["missed_ticks"] = int(np.count_nonzero(~fresh)) + int(plant.skipped_periods)
+    out["skipped_periods"] = int(plant.skipped_periods)
     if loop.opts.mode == "realtime" and len(lg.tick_wall) > 1:
         iv = np.diff(np.asarray(lg.tick_wall))
         out["rate_hz"] = float((len(lg.tick_wall) - 1) / (lg.tick_wall[-1] - lg.tick_wall[0]))
@@ -74,7 +76,7 @@ def megatorque_trace(loop: Loop, cfg: Mapping[str, Any]) -> Any:
     q = truth[:, [col["q[0]"], col["q[1]"]]]
     qd = truth[:, [col["qd[0]"], col["qd[1]"]]]
     dt = plant.dt
-    t = np.arange(n) * dt
+    t = np.asarray(lg.tick, dtype=float) * dt
     tau_cmd = np.asarray(lg.commanded[:n], dtype=float)
     params = MegatorqueParams.from_config(cfg)
     lim = np.asarray(params.tau_max)
@@ -135,8 +137,9 @@ def megatorque_metrics(loop: Loop, cfg: Mapping[str, Any]) -> dict[str, Any]:
 
     tr = megatorque_trace(loop, cfg)
     kind = controller_law("megatorque", cfg)
-    metrics: dict[str, Any] = {kind: tracking_metrics(tr)}
-    after = tr.t >= 2.0 - 1e-12
+    first_cycle = 2.0 if tr.t[-1] >= 2.0 else 0.0  # runs shorter than a cycle: judge all of it
+    metrics: dict[str, Any] = {kind: tracking_metrics(tr, after=first_cycle)}
+    after = tr.t >= first_cycle - 1e-12
     if np.any(after):
         metrics["I_mean"] = float(np.mean(tr.I_true[after]))
         metrics["I_peak_to_peak"] = float(np.ptp(tr.I_true[after]))
@@ -161,7 +164,7 @@ def flexible_link_trajectory(loop: Loop) -> Any:
     by_stamp = dict(loop.nodes["observer"].history)
     x_hat = np.array([by_stamp.get(s, np.full(4, np.nan)) for s in lg.stamp])
     return Trajectory(
-        t=np.arange(n) * plant.dt,
+        t=np.asarray(lg.tick, dtype=float) * plant.dt,
         x=np.asarray(lg.truth, dtype=float),
         x_hat=x_hat,
         u=np.asarray(lg.commanded[:n], dtype=float),

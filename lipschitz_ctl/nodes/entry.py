@@ -24,6 +24,7 @@ def _run(
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
+    from rclpy.task import Future
 
     from ..harness.ros_env import isolate_discovery
 
@@ -31,13 +32,25 @@ def _run(
     args = list(sys.argv if argv is None else argv)
     ctx = Context()
     rclpy.init(args=args, context=ctx)
+    # SIGINT and SIGTERM end the spin (within one 0.5 s slice) and run the clean-up below.
+    import signal
+
+    def _shutdown(signum: int, frame: Any) -> None:
+        ctx.try_shutdown()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _shutdown)
     node = None
     try:
         node = make(ctx)
         executor = EventsExecutor(context=ctx)
         executor.add_node(node)
+        # EventsExecutor.spin() of rclpy 7.1.6 never fires timers here (measured: a 10 ms timer
+        # stays silent for 5 s); spin_until_future_complete does, so spin in bounded slices of it.
+        never = Future()
         try:
-            executor.spin()
+            while ctx.ok():
+                executor.spin_until_future_complete(never, timeout_sec=0.5)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:

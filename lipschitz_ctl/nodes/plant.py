@@ -53,7 +53,11 @@ PLANT_PARAMS = (
     ParamSpec("publish_truth", True, "publish /plant/ground_truth (simulation only)"),
     ParamSpec("start_subscribers", 0, "wait for this many /joint_states subscribers before starting",
               non_negative_int, read_only=True),
+    ParamSpec("start_delay_s", 0.0, "after the subscribers are there, wait this long for the rest of the graph [s]",
+              non_negative_number, read_only=True),
     ParamSpec("startup_timeout_s", 10.0, "start anyway after this wall time [s]", positive_number, read_only=True),
+    ParamSpec("shutdown_when_done", False, "end the process (shut the context down) after duration_s",
+              read_only=True),
     ParamSpec("autostart", True, "start ticking by itself (the harness starts it explicitly)", read_only=True),
     ParamSpec("velocity_trip_rev_s", 0.0, "arm: drive velocity trip [rev/s] (0 = rated drive.max_speed_rev_s)",
               non_negative_number, read_only=True),
@@ -66,6 +70,7 @@ class PlantLog:
     """What the plant saw and did, per published sample (for metrics; simulation runs)."""
 
     stamp: list[float] = field(default_factory=list)
+    tick: list[int] = field(default_factory=list)
     t: list[float] = field(default_factory=list)
     position: list[np.ndarray] = field(default_factory=list)
     velocity: list[np.ndarray] = field(default_factory=list)
@@ -132,6 +137,7 @@ class PlantNode(SuiteNode):
         self.lockstep_timeouts = 0
         self.late_commands = 0
         self.overruns = 0
+        self.skipped_periods = 0
         self.ticks = 0
         self._t0_wall: float | None = None
         self._last_tick_wall: float | None = None
@@ -141,6 +147,7 @@ class PlantNode(SuiteNode):
         self._timer: Any = None
         self._created_wall = time.monotonic()
         self._start_timer: Any = None
+        self._ready_since: float | None = None
         if self.p["autostart"]:
             self._start_timer = self.create_timer(0.01, self._maybe_start, clock=self._steady)
         self._lock_timer: Any = None
@@ -152,8 +159,12 @@ class PlantNode(SuiteNode):
         ready = self.pub_state.get_subscription_count() >= want and (
             want == 0 or self.count_publishers(JOINT_COMMANDS) >= 1
         )
-        timed_out = time.monotonic() - self._created_wall > float(self.p["startup_timeout_s"])
-        if ready or timed_out:
+        now = time.monotonic()
+        timed_out = now - self._created_wall > float(self.p["startup_timeout_s"])
+        if ready and self._ready_since is None:
+            self._ready_since = now
+        settled = self._ready_since is not None and now - self._ready_since >= float(self.p["start_delay_s"])
+        if settled or timed_out:
             if timed_out and not ready:
                 self.get_logger().warning(
                     f"starting without {want} subscribers after {self.p['startup_timeout_s']} s "
@@ -178,13 +189,19 @@ class PlantNode(SuiteNode):
             self._timer = self.create_timer(self.period, self._realtime_tick, clock=self._steady)
 
     def stop(self) -> None:
-        """Stop ticking; the node stays up (commands are then ignored)."""
+        """Stop ticking; the node stays up (commands are then ignored). Idempotent."""
+        if self.finished:
+            return
         self.finished = True
         if not self.done.done():
             self.done.set_result(self.k)
         for tmr in (self._timer, self._lock_timer):
             if tmr is not None:
                 tmr.cancel()
+        if self.p["shutdown_when_done"]:
+            self.get_logger().info(f"run of {self.ticks} samples done: shutting down")
+            self.health.publish()  # last health report
+            self.context.try_shutdown()
 
     # --------------------------------------------------------------------- publish
     def _stamp(self) -> float:
@@ -217,6 +234,7 @@ class PlantNode(SuiteNode):
         if self.keep_log:
             lg = self.log
             lg.stamp.append(stamp)
+            lg.tick.append(self.k)
             lg.t.append(reading.t)
             lg.position.append(reading.position)
             lg.velocity.append(reading.velocity)
@@ -335,6 +353,18 @@ class PlantNode(SuiteNode):
             self.log.tick_wall.append(now)
             self.log.lateness.append(lateness)
         self._last_tick_wall = now
+        # The simulated physics runs on wall time: if the timer fell behind by whole periods,
+        # integrate them too (same effort held), so that simulated time keeps up with the clock
+        # the other nodes stamp and evaluate their references with.
+        behind = int((now - self._t0_wall) / self.period + 0.5) - (self.k + 1)
+        if behind > 0 and not self._done():
+            self.skipped_periods += behind
+            for _ in range(behind):
+                cmd, _fresh = self._effort_to_apply()
+                self.driver.write(cmd)
+                self.k += 1
+                if self._done():
+                    break
         if self._done():
             cmd, fresh = self._effort_to_apply()
             if self.keep_log:
@@ -367,6 +397,7 @@ class PlantNode(SuiteNode):
             watchdog_trips=self.watchdog_trips,
             watchdog_active=self.watchdog_active,
             overruns=self.overruns,
+            skipped_periods=self.skipped_periods,
             late_commands=self.late_commands,
             lockstep_timeouts=self.lockstep_timeouts,
             drive_state=self.driver.state.value,

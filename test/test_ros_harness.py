@@ -1,0 +1,284 @@
+"""The ROS 2 node suite in-process (real rclpy, real messages, real DDS on an isolated domain).
+
+Lockstep equals the offline simulation and is deterministic; bags read back with third-party
+readers; replay reproduces the live estimates; fault tests (malformed input, controller
+stopped mid-run, velocity trip, a bag cut in half).
+"""
+
+from __future__ import annotations
+
+import copy
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lipschitz_ctl.config import load_scenario_config
+from lipschitz_ctl.drivers.base import DriverState
+from lipschitz_ctl.errors import ConfigError
+from lipschitz_ctl.harness import Loop, LoopOptions
+from lipschitz_ctl.harness.results import flexible_link_trajectory, megatorque_trace, timing_metrics
+from msg_utils import bags
+
+SECONDS = 1.0
+
+
+def mt_cfg(seconds: float = SECONDS, **over):
+    cfg = load_scenario_config("megatorque", overrides=[f"sim.t_final={seconds}"])
+    for k, v in over.items():
+        sec, key = k.split("__")
+        cfg[sec][key] = v
+    return cfg
+
+
+def run_loop(scenario, cfg, tmp: Path, name: str, **kw):
+    opts = LoopOptions(mode=kw.pop("mode", "lockstep"), seconds=kw.pop("seconds", SECONDS), bag_dir=tmp,
+                       bag_name=name, **kw)
+    loop = Loop(scenario, cfg, opts)
+    return loop
+
+
+@pytest.fixture(scope="module")
+def lockstep_runs(tmp_path_factory):
+    """Two identical 1-s lockstep runs of the Megatorque loop, with their traces and bags."""
+    from lipschitz_ctl.scenarios.megatorque import run_closed_loop
+
+    tmp = tmp_path_factory.mktemp("lockstep")
+    cfg = mt_cfg()
+    out = []
+    for i in range(2):
+        with run_loop("megatorque", cfg, tmp, f"run{i}") as loop:
+            loop.run()
+            out.append({
+                "trace": megatorque_trace(loop, cfg),
+                "timing": timing_metrics(loop),
+                "published": loop.published_counts(),
+                "bag": loop.bag,
+            })
+    return {"runs": out, "offline": run_closed_loop(cfg, "adaptive"), "cfg": cfg}
+
+
+def test_lockstep_equals_offline_simulation(lockstep_runs):
+    tr, off = lockstep_runs["runs"][0]["trace"], lockstep_runs["offline"]
+    assert tr.t.shape == off.t.shape == (500,)
+    # the same floating-point operations in the same order: identical, not just close
+    assert np.array_equal(tr.q, off.q) and np.array_equal(tr.qd, off.qd)
+    assert np.array_equal(tr.tau_cmd, off.tau_cmd)
+    assert np.array_equal(tr.theta_hat, off.theta_hat) and np.array_equal(tr.theta_star, off.theta_star)
+    timing = lockstep_runs["runs"][0]["timing"]
+    assert timing["missed_ticks"] == 0 and timing["lockstep_timeouts"] == 0
+    assert all(not d for d in timing["dropped"].values())
+
+
+def test_lockstep_is_deterministic(lockstep_runs):
+    a, b = (r["bag"] for r in lockstep_runs["runs"])
+    streams = []
+    for bag in (a, b):
+        s: dict[str, list[bytes]] = {}
+        for m in bags.iter_raw(bag):
+            if m.topic != "/diagnostics":  # wall-clock rates inside
+                s.setdefault(m.topic, []).append(m.data)
+        streams.append(s)
+    assert streams[0].keys() == streams[1].keys() and len(streams[0]) == 6
+    for topic in streams[0]:
+        assert streams[0][topic] == streams[1][topic], topic
+
+
+def test_bag_counts_with_third_party_readers(lockstep_runs):
+    from mcap_ros2.reader import read_ros2_messages
+    from rosbags.highlevel import AnyReader
+
+    run = lockstep_runs["runs"][0]
+    with AnyReader([run["bag"]]) as r:
+        counts = {c.topic: c.msgcount for c in r.connections if c.msgcount}
+    assert counts == {t: n for t, n in run["published"].items() if n}  # (no /diagnostics in 1 s of sim time)
+    assert counts["/joint_states"] == 500 and counts["/clock"] == 500
+    third: dict[str, int] = {}
+    for m in read_ros2_messages(str(bags.mcap_file(run["bag"]))):
+        third[m.channel.topic] = third.get(m.channel.topic, 0) + 1
+        if m.channel.topic == "/joint_states" and third[m.channel.topic] == 1:
+            assert list(m.ros_msg.name) == ["base", "elbow"]
+    assert third == counts
+
+
+def test_replay_reproduces_live_estimates(lockstep_runs):
+    from lipschitz_ctl.replay import replay_offline
+
+    r = replay_offline(lockstep_runs["runs"][0]["bag"], cfg=lockstep_runs["cfg"])
+    assert r["scenario"] == "megatorque" and r["samples"] == 500 and r["mode"] == "lockstep"
+    assert r["estimate_vs_live"]["identical"] and r["estimate_vs_live"]["matched"] == 500
+    assert r["observer_vs_live"]["identical"]
+    v = r["vs_truth"]
+    assert all(o < d / 10 for o, d in zip(v["velocity_rms_error_observer"], v["velocity_rms_error_drive"]))
+
+
+def test_bag_cut_in_half(lockstep_runs, tmp_path, capfd):
+    from lipschitz_ctl import cli
+
+    src = bags.mcap_file(lockstep_runs["runs"][0]["bag"])
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    data = src.read_bytes()
+    (cut / "cut.mcap").write_bytes(data[: len(data) // 2])
+    assert cli.main(["replay", str(cut), "--json"]) == 2
+    assert "truncated or corrupted" in capfd.readouterr().err
+    from lipschitz_ctl.replay import replay_offline
+
+    r = replay_offline(cut, cfg=lockstep_runs["cfg"], recover=True)
+    assert not r["complete"] and "truncated" in r["recovery_error"]
+    assert 0 < r["samples"] < 500
+    assert r["estimate_vs_live"]["identical"]  # what survived is reproduced exactly
+
+
+def test_flexible_link_lockstep_equals_sampled_offline_loop(tmp_path):
+    from lipschitz_ctl.scenarios.flexible_link import build_design, make_controller, simulate_loop
+
+    cfg = load_scenario_config("flexible-link")
+    with run_loop("flexible-link", cfg, tmp_path, "fl", seconds=0.3, record=False) as loop:
+        loop.run()
+        tr = flexible_link_trajectory(loop)
+    d = build_design(cfg)
+    sc = cfg["sim"]
+    off = simulate_loop(d.model, make_controller(d, np.asarray(sc["xhat0"], float)), x0=np.asarray(sc["x0"], float),
+                        t_final=0.3, dt=sc["dt"], plant_substeps=sc["plant_substeps"], closed_loop=True, sampled=True)
+    n = tr.t.size
+    assert n == 300
+    assert np.array_equal(tr.x, off.x[:n]) and np.array_equal(tr.x_hat, off.x_hat[:n])
+    assert np.array_equal(tr.u, off.u[:n])
+
+
+def test_realtime_loop_closes_at_500_hz(tmp_path):
+    cfg = mt_cfg(2.0)
+    with run_loop("megatorque", cfg, tmp_path, "rt", mode="realtime", seconds=2.0) as loop:
+        loop.run()
+        m = timing_metrics(loop)
+        tr = megatorque_trace(loop, cfg)
+    assert m["ticks"] + m["skipped_periods"] == 1000  # physics always covers the 2 s
+    # loose on a shared 2-core machine; the 30-s acceptance numbers are in benchmarks/ros_loop.py
+    assert m["rate_hz"] > 450.0
+    assert m["missed_ticks"] < 250 and m["latency_p50_ms"] < 2.0  # >= 75 % of the periods got their command
+    after = tr.t >= 1.0
+    assert np.max(np.abs(tr.e1[after])) < 0.04  # the loop tracks: thesis bound on peak |e1|
+
+
+def test_malformed_input_is_dropped_counted_and_never_forwarded(tmp_path):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from lipschitz_ctl.scenarios.megatorque import run_closed_loop
+    from msg_utils.conversions import make_array, make_joint_state
+
+    cfg = mt_cfg(0.4)
+    with run_loop("megatorque", cfg, tmp_path, "bad", seconds=0.4, record=False) as loop:
+        from rclpy.node import Node
+
+        bad = Node("injector", context=loop.context)
+        loop.executor.add_node(bad)
+        rel = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        p_js = bad.create_publisher(JointState, "/joint_states", rel)
+        p_cmd = bad.create_publisher(Float64MultiArray, "/joint_commands", rel)
+        loop.spin_until(lambda: p_js.get_subscription_count() >= 3 and p_cmd.get_subscription_count() >= 1,
+                        15.0, "injector discovery")
+        loop.wait_matched()
+        p_js.publish(make_joint_state(["base", "wrist"], [0, 0], [0, 0], [0, 0], 0.0))  # wrong names
+        p_js.publish(make_joint_state(["base", "elbow"], [float("nan"), 0], [0, 0], [0, 0], 0.0))  # NaN
+        nan_cmd = make_array(["base", "elbow"], [0.0, 0.0], 0.0)
+        nan_cmd.data = [float("nan"), 0.0, 0.0]
+        p_cmd.publish(nan_cmd)
+        p_cmd.publish(make_array(["base"], [1.0], 0.0))  # wrong size / labels
+        consumers = [loop.nodes[n] for n in ("observer", "estimator", "controller")]
+        loop.spin_until(lambda: all(c.drops.counts.get("malformed", 0) == 2 for c in consumers)
+                        and loop.nodes["plant"].drops.counts.get("malformed", 0) == 2, 10.0, "the drops")
+        loop.run()
+        tr = megatorque_trace(loop, cfg)
+        bad.destroy_node()
+    off = run_closed_loop(cfg, "adaptive")
+    assert np.array_equal(tr.tau_cmd, off.tau_cmd) and np.array_equal(tr.q, off.q)  # nothing leaked through
+
+
+def test_controller_stopped_mid_run_watchdog_zero_torque_and_recovery(tmp_path):
+    cfg = mt_cfg(1.0)
+    over = {"plant": {"lockstep_timeout_s": 0.01}}
+    with run_loop("megatorque", cfg, tmp_path, "wd", record=False, node_overrides=over) as loop:
+        plant, ctl = loop.nodes["plant"], loop.nodes["controller"]
+        loop.wait_matched()
+        plant.start()
+        loop.spin_until(lambda: plant.ticks >= 200, 30.0, "200 ticks")
+        loop.executor.remove_node(ctl)
+        loop.spin_until(lambda: plant.ticks >= 260, 30.0, "60 ticks without the controller")
+        assert plant.watchdog_active
+        loop.executor.add_node(ctl)
+        loop.spin_until(lambda: plant.finished, 60.0, "the end of the run")
+        fresh = np.array(plant.log.fresh)
+        cmd = np.array(plant.log.commanded)
+        trips, active = plant.watchdog_trips, plant.watchdog_active
+    i0 = int(np.argmin(fresh))  # first period without a fresh command
+    assert i0 >= 199 and fresh[:i0].all()
+    for j in range(4):  # held for the first 4 missing periods ...
+        assert not fresh[i0 + j] and np.array_equal(cmd[i0 + j], cmd[i0 - 1])
+    assert np.array_equal(cmd[i0 + 4], [0.0, 0.0])  # ... zero torque from the 5th on
+    i1 = i0 + int(np.argmax(fresh[i0:]))  # recovery
+    assert i1 > 258 and np.all(cmd[i0 + 4 : i1] == 0.0)
+    assert fresh[i1:].all() and trips == 1 and not active
+
+
+def test_velocity_trip_latches_in_the_loop_and_resets_by_parameter(tmp_path):
+    from rclpy.parameter import Parameter
+
+    cfg = mt_cfg(0.8)
+    cfg["elbow"]["torques"] = [40.0, 40.0]  # full elbow torque: past 3 rev/s within the run
+    over = {"plant": {"velocity_trip_rev_s": 3.0}}
+    with run_loop("megatorque", cfg, tmp_path, "trip", seconds=0.8, record=False, node_overrides=over) as loop:
+        plant = loop.nodes["plant"]
+        res = plant.set_parameters([Parameter("reset_drive", value=True)])[0]
+        assert not res.successful and "not in error" in res.reason
+        loop.run()
+        state = plant.driver.state
+        effort = np.array(plant.log.effort)
+        vel = np.array(plant.log.velocity)
+        level, text = plant.health_level()
+        diag = plant.health.message()
+        res = plant.set_parameters([Parameter("reset_drive", value=True)])[0]
+        after = plant.driver.state
+    assert state is DriverState.ERROR and level == 2 and "3 rev/s" in text
+    assert diag.status[0].level == b"\x02"
+    k = int(np.argmax(np.abs(vel[:, 1]) > 6 * np.pi))  # first sample over the limit
+    assert k > 0 and np.all(effort[k + 1 :] == 0.0)  # zero torque from the next period on, latched
+    assert res.successful and after is DriverState.ACTIVE
+
+
+def test_parameters_are_validated_with_reasons(ros_context):
+    from rclpy.parameter import Parameter
+
+    from lipschitz_ctl.nodes.plant import PlantNode
+
+    cfg = mt_cfg()
+    with pytest.raises(ConfigError, match="parameter watchdog_periods must be an integer >= 1, got 0"):
+        PlantNode(context=ros_context, cfg=cfg, parameter_overrides=[Parameter("watchdog_periods", value=0)])
+    node = PlantNode(context=ros_context, cfg=cfg, parameter_overrides=[Parameter("autostart", value=False)])
+    try:
+        res = node.set_parameters([Parameter("lockstep_timeout_s", value=-1.0)])[0]
+        assert not res.successful and "lockstep_timeout_s must be a finite number > 0" in res.reason
+        assert node.get_parameter("lockstep_timeout_s").value == 0.5
+    finally:
+        node.destroy_node()
+
+
+def test_cli_run_prints_the_offline_keys_plus_timing(tmp_path, capfd):
+    import json
+
+    from lipschitz_ctl import cli
+
+    rc = cli.main(["run", "megatorque", "--mode", "lockstep", "--seconds", "0.4", "--json",
+                   "--bag", str(tmp_path / "bags"), "--out", str(tmp_path / "out")])
+    assert rc == 0
+    m = json.loads(capfd.readouterr().out)
+    for key in ("adaptive", "rate_hz", "tick_interval_p99_ms", "latency_p50_ms", "latency_p99_ms",
+                "latency_max_ms", "missed_ticks", "bag"):
+        assert key in m, key
+    assert set(m["adaptive"]) >= {"peak_abs_e1", "rms_e1", "peak_abs_e1_per_second"}
+    assert Path(m["bag"]).is_dir() and (Path(m["bag"]) / "metadata.yaml").is_file()
+    shutil.rmtree(tmp_path / "bags")
+    assert copy.deepcopy(m) == m
