@@ -288,3 +288,34 @@ def test_printed_gains_cannot_follow_a_fast_disturbance() -> None:
         d = np.array([dist(s) for s in t[last]])
         ratio = float(np.sqrt(np.mean((ts[last, 1] - d) ** 2)) / np.std(d))
         assert lo < ratio < hi
+
+
+def test_error_dynamics_5_84_hold_on_the_arm_along_a_closed_loop_run() -> None:
+    # With the TRUE theta^* = [I, d, f_v1, f_c1] and dtheta^*/dt = [dI/dt, ...] of the arm (5.100)/(5.103)/(5.104),
+    # tau1 - I e_v_dot - (1/2) dI/dt e_v = Y1 theta^* + Y2 dtheta^*/dt must hold exactly at every tick, with
+    # Y1, Y2 the estimator's regressors: the estimator's model is the plant's (a wrong 1/2 or sign would show).
+    from lipschitz_ctl.controllers.mechanical import base_link_regressors
+    from lipschitz_ctl.models.megatorque import base_link_disturbance, base_link_inertia_rate
+    from lipschitz_ctl.scenarios.megatorque import run_closed_loop
+
+    cfg = copy.deepcopy(CFG)
+    cfg["sim"]["t_final"] = 3.0
+    tr = run_closed_loop(cfg, "adaptive")
+    p = MegatorqueParams.from_config(CFG)
+    traj = DesiredTrajectory.from_config(CFG)
+    gamma = float(CFG["adaptive"]["Gamma"])
+    worst, scale = 0.0, 0.0
+    for k in range(0, tr.t.size, 7):
+        x = np.array([tr.q[k, 0], tr.q[k, 1], tr.qd[k, 0], tr.qd[k, 1]])
+        qdd1 = arm_dynamics(p, x, tr.tau_applied[k])[2]
+        sig = tracking_signals(traj, gamma, float(tr.t[k]), x[0], x[2])
+        e_v_dot = qdd1 - traj(float(tr.t[k]))[2] + gamma * sig.e_dot
+        inertia = float(base_link_inertia(p, x[1]))
+        idot = float(base_link_inertia_rate(p, x[1], x[3]))
+        d = float(base_link_disturbance(p, x[1], x[2], x[3], tr.tau_applied[k, 1]))
+        y1, y2 = base_link_regressors(x[2], sig.qr_dot, sig.qr_ddot, p.sign_smoothing)
+        rhs = y1 @ np.array([inertia, d, p.fv1, p.fc1]) + y2 @ np.array([idot, 0.0, 0.0, 0.0])
+        lhs = tr.tau_applied[k, 0] - inertia * e_v_dot - 0.5 * idot * sig.e_v
+        worst, scale = max(worst, abs(lhs - rhs)), max(scale, abs(rhs))
+    assert scale > 50.0  # the disturbance is large (|d| ~ 50 N m) ...
+    assert worst < 1e-10 * scale  # ... and the identity still holds to rounding

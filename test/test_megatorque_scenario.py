@@ -11,6 +11,7 @@ import pytest
 
 from lipschitz_ctl.cli import main
 from lipschitz_ctl.config import load_scenario_config
+from lipschitz_ctl.errors import ConfigError
 from lipschitz_ctl.scenarios import get_scenario
 from lipschitz_ctl.scenarios.megatorque import adaptation_off_metrics, run_closed_loop, tracking_metrics
 
@@ -71,7 +72,8 @@ def test_simulate_writes_figures_and_metrics(tmp_path: Path, capsys: pytest.Capt
     for key in ("peak_abs_e1", "rms_e1", "peak_abs_e1_per_second", "peak_abs_tau1"):
         assert key in m["adaptive"] and key in m["ideal"]
     for key in ("I_mean", "I_peak_to_peak", "d_amplitude", "elbow_speed_phase1", "elbow_speed_phase2",
-                "estimates_in_box", "no_adaptation", "fast_adaptation", "adaptation_effect", "adaptation_off"):
+                "estimates_in_box", "no_adaptation", "fast_adaptation", "adaptation_effect", "adaptation_off",
+                "local_polynomial_fit"):
         assert key in m
     assert m["estimates_in_box"] is True
     off = m["adaptation_off"]
@@ -94,8 +96,6 @@ def test_registered_with_ros_run() -> None:
 
 
 def test_unknown_controller_kind_is_rejected() -> None:
-    from lipschitz_ctl.errors import ConfigError
-
     with pytest.raises(ConfigError, match="controller kind must be 'adaptive' or 'ideal', got 'pid'"):
         run_closed_loop(CFG, "pid")  # type: ignore[arg-type]
 
@@ -123,3 +123,29 @@ def test_documented_gains_make_the_estimator_matter_on_the_arm() -> None:
     assert on_tr.theta_hat is not None
     assert np.all(on_tr.theta_hat[:, 0] == CFG["estimator"]["theta0"][0])
     assert np.all(on_tr.theta_hat[:, 1] == 0.0)
+
+
+def test_local_polynomial_fit_against_closed_forms() -> None:
+    # Synthetic trace: elbow parked at q2 = pi/2 (I constant, dI/dt = 0) and d(t) = 30 t^2, whose first-order
+    # Taylor residual on a window is exactly 30 (t - t0)^2 and whose best line leaves the LS residual of tau^2.
+    from lipschitz_ctl.models.megatorque import MegatorqueParams
+    from lipschitz_ctl.scenarios.megatorque import ClosedLoopTrace, local_polynomial_fit
+
+    dt, n = 0.002, 2000
+    t = np.arange(n) * dt
+    z2 = np.zeros((n, 2))
+    q = np.column_stack([np.zeros(n), np.full(n, np.pi / 2)])
+    params = MegatorqueParams()
+    tr = ClosedLoopTrace(t=t, q=q, qd=z2, q_meas=q, qd_meas=z2, qd1_desired=np.zeros(n), tau_cmd=z2,
+                         tau_applied=z2, I_true=np.full(n, params.p1 - params.p2), d_true=30.0 * t**2,
+                         theta_hat=None, theta_star=None)
+    fit = local_polynomial_fit(tr, params, 0.1, [1.0, 3.0])
+    tau = np.arange(50) * dt
+    line = np.polynomial.polynomial.polyfit(tau, 30.0 * tau**2, 1)
+    assert fit["I_taylor_residual_rms"] == 0.0 and fit["I_best_line_residual_rms"] < 1e-12
+    assert fit["d_taylor_residual_rms"] == pytest.approx(np.sqrt(np.mean((30.0 * tau**2) ** 2)), rel=1e-9)
+    ls = 30.0 * tau**2 - np.polynomial.polynomial.polyval(tau, line)
+    assert fit["d_best_line_residual_rms"] == pytest.approx(np.sqrt(np.mean(ls**2)), rel=1e-6)
+    assert fit["d_std"] == pytest.approx(np.std(30.0 * t[(t >= 1.0 - 1e-12) & (t < 3.0 - 1e-12)] ** 2), rel=1e-12)
+    with pytest.raises(ConfigError, match="fewer samples than one window"):
+        local_polynomial_fit(tr, params, 0.1, [1.0, 1.05])

@@ -66,7 +66,12 @@ from ..controllers.mechanical import (
     IdealBaseController,
 )
 from ..errors import ConfigError
-from ..models.megatorque import MegatorqueParams, base_link_disturbance, base_link_inertia
+from ..models.megatorque import (
+    MegatorqueParams,
+    base_link_disturbance,
+    base_link_inertia,
+    base_link_inertia_rate,
+)
 from ..models.megatorque_sim import ArmSimulator
 from . import plotting
 from .base import Comparison, Scenario, ScenarioResult, ros_run
@@ -80,6 +85,7 @@ __all__ = [
     "ClosedLoopTrace",
     "adaptation_off_metrics",
     "estimator_metrics",
+    "local_polynomial_fit",
     "run_closed_loop",
     "simulate",
     "tracking_metrics",
@@ -239,6 +245,47 @@ def estimator_metrics(tr: ClosedLoopTrace, *, after: float = 2.0) -> dict[str, f
     }
 
 
+def local_polynomial_fit(tr: ClosedLoopTrace, params: MegatorqueParams, window: float, span: Any
+                         ) -> dict[str, float]:
+    """How well first-order polynomials on windows of length T represent the true I(t), d(t) (5.73).
+
+    Over the time span ``span`` = [a, b] s of the run: the RMS residual of the Taylor line at
+    each window start (the coefficients the thesis estimates, a_1 = f'(t0); dI/dt exact from the
+    state, dd/dt by central differences) and of the best least-squares line per window, next to
+    the standard deviation of the signal. A residual near the standard deviation means no
+    coefficient vector theta(t0) can represent the signal (k_delta_theta of (5.76) is then of the
+    size of the signal, not the printed 0.05).
+    """
+    a, b = (float(v) for v in span)
+    dt = float(tr.t[1] - tr.t[0])
+    per = max(1, round(window / dt))
+    idx = np.flatnonzero((tr.t >= a - 1e-12) & (tr.t < b - 1e-12))
+    if idx.size < per:
+        raise ConfigError(f"span [{a}, {b}] s holds fewer samples than one window of {window} s")
+    starts = idx[(np.round((tr.t[idx] - tr.t[0]) / dt).astype(int) % per) == 0]
+    idot = np.asarray(base_link_inertia_rate(params, tr.q[:, 1], tr.qd[:, 1]), dtype=float)
+    ddot = np.gradient(tr.d_true, dt)
+    res: dict[str, list[FloatArray]] = {"I_taylor": [], "I_line": [], "d_taylor": [], "d_line": []}
+    for k0 in starts:
+        seg = np.arange(k0, min(k0 + per, tr.t.size))
+        tau = tr.t[seg] - tr.t[k0]
+        basis = np.column_stack([np.ones_like(tau), tau])
+        for name, f, fdot in (("I", tr.I_true, idot), ("d", tr.d_true, ddot)):
+            res[f"{name}_taylor"].append(f[seg] - (f[k0] + tau * fdot[k0]))
+            coef = np.linalg.lstsq(basis, f[seg], rcond=None)[0]
+            res[f"{name}_line"].append(f[seg] - basis @ coef)
+    rms = {k: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for k, v in res.items()}
+    span_idx = np.concatenate([np.arange(k0, min(k0 + per, tr.t.size)) for k0 in starts])
+    return {
+        "I_taylor_residual_rms": rms["I_taylor"],
+        "I_best_line_residual_rms": rms["I_line"],
+        "I_std": float(np.std(tr.I_true[span_idx])),
+        "d_taylor_residual_rms": rms["d_taylor"],
+        "d_best_line_residual_rms": rms["d_line"],
+        "d_std": float(np.std(tr.d_true[span_idx])),
+    }
+
+
 def adaptation_off_metrics(frozen: ClosedLoopTrace, runs: list[tuple[list[float], ClosedLoopTrace]],
                            lower: FloatArray, upper: FloatArray, *, labels: tuple[str, ...]) -> dict[str, Any]:
     """The effect of turning adaptation off (Gamma_1 = 0) for each gain set in ``runs``.
@@ -342,6 +389,12 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
     metrics["projection_retractions"] = ad.retractions
     metrics["I_hat_mean"] = float(np.mean(ad.theta_star[after, 0]))
     metrics["d_hat_rms_error"] = float(np.sqrt(np.mean((ad.theta_star[after, 1] - ad.d_true[after]) ** 2)))
+    window = float(get(cfg, "estimator.window"))
+    metrics["local_polynomial_fit"] = {
+        "window": window,
+        "phase1": local_polynomial_fit(ad, params, window, w1),
+        "phase2": local_polynomial_fit(ad, params, window, w2),
+    }
     metrics["fc_hat_final"] = float(ad.theta_star[-1, 3])
     metrics["fv_hat_final"] = float(ad.theta_star[-1, 2])
 
