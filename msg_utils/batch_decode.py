@@ -137,7 +137,7 @@ def decode_joint_states(raws: Sequence[bytes]) -> JointStateBatch:
     eff = np.zeros((N, n))
     idx = np.flatnonzero(fits)
     if idx.size:
-        block = np.frombuffer(b"".join(raws[i] for i in idx), dtype=np.uint8).reshape(idx.size, lay.size)
+        block = np.frombuffer(b"".join(raws[int(i)] for i in idx), dtype=np.uint8).reshape(idx.size, lay.size)
 
         def col(off: int, dtype: str, width: int) -> NDArray[np.generic]:
             return np.ascontiguousarray(block[:, off : off + width]).view(dtype)
@@ -151,7 +151,7 @@ def decode_joint_states(raws: Sequence[bytes]) -> JointStateBatch:
             eff[idx] = col(lay.effort, "<f8", 8 * n)
     fallback = 0
     for i in np.flatnonzero(~np.asarray(fits, dtype=bool)):
-        m = deserialize_message(raws[i], JointState)
+        m = deserialize_message(raws[int(i)], JointState)
         if tuple(m.name) != lay.names:
             raise MalformedMessageError(f"message {i} has joints {list(m.name)}, the first {list(lay.names)}")
         stamp[i] = float(m.header.stamp.sec) + 1e-9 * float(m.header.stamp.nanosec)
@@ -226,10 +226,10 @@ def decode_arrays(raws: Sequence[bytes]) -> ArrayBatch:
     vals = np.empty((len(raws), count))
     idx = np.flatnonzero(fits)
     if idx.size:
-        vals[idx] = np.frombuffer(b"".join(raws[i][off:] for i in idx), dtype="<f8").reshape(idx.size, count)
+        vals[idx] = np.frombuffer(b"".join(raws[int(i)][off:] for i in idx), dtype="<f8").reshape(idx.size, count)
     fallback = 0
     for i in np.flatnonzero(~np.asarray(fits, dtype=bool)):
-        m = deserialize_message(raws[i], Float64MultiArray)
+        m = deserialize_message(raws[int(i)], Float64MultiArray)
         if len(m.layout.dim) != 1 or tuple(m.layout.dim[0].label.split(",")) != labels:
             raise MalformedMessageError(f"message {i} has other labels than the first ({list(labels)})")
         vals[i] = m.data

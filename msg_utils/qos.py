@@ -11,7 +11,10 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
+
+if TYPE_CHECKING:
+    from rclpy.qos import QoSProfile
 
 Reliability = Literal["best_effort", "reliable"]
 
@@ -21,7 +24,7 @@ TICK_DEPTH = 20
 RECORDER_DEPTH = 1000
 
 
-def profile(reliability: Reliability, depth: int = TICK_DEPTH) -> object:
+def profile(reliability: Reliability, depth: int = TICK_DEPTH) -> QoSProfile:
     """An rclpy ``QoSProfile`` (volatile, keep last ``depth``)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -33,17 +36,17 @@ def profile(reliability: Reliability, depth: int = TICK_DEPTH) -> object:
     )
 
 
-def sensor_profile(depth: int = TICK_DEPTH) -> object:
+def sensor_profile(depth: int = TICK_DEPTH) -> QoSProfile:
     """Sensor-data QoS: best effort, keep last."""
     return profile("best_effort", depth)
 
 
-def reliable_profile(depth: int = TICK_DEPTH) -> object:
+def reliable_profile(depth: int = TICK_DEPTH) -> QoSProfile:
     """Reliable, keep last."""
     return profile("reliable", depth)
 
 
-def clock_profile() -> object:
+def clock_profile() -> QoSProfile:
     """The ``/clock`` QoS rclpy's TimeSource subscribes with (best effort, keep last 1)."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -85,7 +88,7 @@ def to_bag_qos(qos: object) -> object:
 SENSOR_TOPICS = ("/joint_states", "/plant/ground_truth", "/observer/state", "/estimator/estimate")
 
 
-def topic_qos(topic: str, mode: str, *, depth: int = TICK_DEPTH) -> object:
+def topic_qos(topic: str, mode: str, *, depth: int = TICK_DEPTH) -> QoSProfile:
     """The QoS every publisher and subscriber of ``topic`` uses in ``mode``.
 
     ``realtime``: per-tick state topics best effort (sensor data), the rest

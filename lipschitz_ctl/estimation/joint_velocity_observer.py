@@ -84,36 +84,44 @@ class JointVelocityObserver:
         params = MegatorqueParams.from_config(cfg) if use_model else None
         return cls(params, float(cfg["drive"]["control_period"]), bandwidth, cfg["sim"]["x0"])
 
-    def _rhs(self, x: tuple[float, float, float, float], t1: float, t2: float) -> tuple[float, float, float, float]:
-        """ẋ of the arm model (5.100) + (5.105) at x = (q1, q2, q̇1, q̇2); kinematic without a model.
+    def predict(self, tau: FloatArray) -> FloatArray:
+        """x̂⁻: one RK4 step of the arm model (5.100) + (5.105) over dt with ``tau`` held.
 
-        Scalar float arithmetic (as ``ArmSimulator`` does): this runs once per
-        sample in the node and in the replay, where numpy's per-call overhead
-        on 4-vectors would dominate.
+        Kinematic (constant velocity) without a model. Written out in scalar
+        float arithmetic, as ``ArmSimulator`` is: it runs once per sample in
+        the observer node and in the bag replay, where numpy's per-call
+        overhead on 4-vectors would cost several times the arithmetic.
         """
-        v1, v2 = x[2], x[3]
+        h = self.dt
+        q1, q2, v1, v2 = (float(v) for v in self.x)
         p = self.params
         if p is None:
-            return (v1, v2, 0.0, 0.0)
+            return np.array([q1 + h * v1, q2 + h * v2, v1, v2])
         from ..models.megatorque import arm_accel
 
-        tanh = math.tanh
-        r1 = t1 - p.fv1 * v1 - p.fc1 * tanh(v1 / p.sign_smoothing)
-        r2 = t2 - p.fv2 * v2 - p.fc2 * tanh(v2 / p.sign_smoothing)
-        a1, a2 = arm_accel(p.p1, p.p2, p.p3, x[1], v1, v2, r1, r2)
-        return (v1, v2, float(a1), float(a2))
-
-    def predict(self, tau: FloatArray) -> FloatArray:
-        """x̂⁻: one RK4 step of the arm model over dt with ``tau`` held (kinematic without a model)."""
-        h = self.dt
         t1, t2 = float(tau[0]), float(tau[1])
-        x0 = (float(self.x[0]), float(self.x[1]), float(self.x[2]), float(self.x[3]))
-        k1 = self._rhs(x0, t1, t2)
-        k2 = self._rhs(tuple(a + 0.5 * h * b for a, b in zip(x0, k1)), t1, t2)  # type: ignore[arg-type]
-        k3 = self._rhs(tuple(a + 0.5 * h * b for a, b in zip(x0, k2)), t1, t2)  # type: ignore[arg-type]
-        k4 = self._rhs(tuple(a + h * b for a, b in zip(x0, k3)), t1, t2)  # type: ignore[arg-type]
+        p1, p2, p3, fv1, fc1, fv2, fc2, vs = p.p1, p.p2, p.p3, p.fv1, p.fc1, p.fv2, p.fc2, p.sign_smoothing
+        tanh = math.tanh
+
+        def acc(b: float, w1: float, w2: float) -> tuple[float, float]:
+            r1 = t1 - fv1 * w1 - fc1 * tanh(w1 / vs)
+            r2 = t2 - fv2 * w2 - fc2 * tanh(w2 / vs)
+            return arm_accel(p1, p2, p3, b, w1, w2, r1, r2)  # type: ignore[no-any-return]
+
+        a1, b1 = acc(q2, v1, v2)
+        a2, b2 = acc(q2 + 0.5 * h * v2, v1 + 0.5 * h * a1, v2 + 0.5 * h * b1)
+        w1_2, w2_2 = v1 + 0.5 * h * a1, v2 + 0.5 * h * b1
+        a3, b3 = acc(q2 + 0.5 * h * w2_2, v1 + 0.5 * h * a2, v2 + 0.5 * h * b2)
+        w1_3, w2_3 = v1 + 0.5 * h * a2, v2 + 0.5 * h * b2
+        a4, b4 = acc(q2 + h * w2_3, v1 + h * a3, v2 + h * b3)
+        w1_4, w2_4 = v1 + h * a3, v2 + h * b3
         c = h / 6.0
-        return np.array([x0[i] + c * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(4)])
+        return np.array([
+            q1 + c * (v1 + 2.0 * w1_2 + 2.0 * w1_3 + w1_4),
+            q2 + c * (v2 + 2.0 * w2_2 + 2.0 * w2_3 + w2_4),
+            v1 + c * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+            v2 + c * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+        ])
 
     def step(self, t: float, q_measured: Any, tau_applied: Any) -> FloatArray:
         """Fuse the resolver reading at ``t``; return [q̂1, q̂2, q̇̂1, q̇̂2].

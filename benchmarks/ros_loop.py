@@ -1,0 +1,217 @@
+"""Benchmark of the ROS 2 node suite: real time, lockstep, replay.
+
+    .venv/bin/python benchmarks/ros_loop.py [--seconds 30] [--skip-baseline]
+
+Prints one table:
+
+* **real time** — the four Megatorque nodes (+ recorder) at 500 Hz in one process on an
+  EventsExecutor, next to a *baseline* of four trivial nodes with the same topology (plant
+  timer → observer, estimator → controller → plant; no numerics) in the same process:
+  achieved rate, tick-interval p99, command latency p50/p99/max, missed ticks, CPU.
+* **lockstep** — cycles per wall second of the deterministic loop.
+* **replay** — `replay_offline` over the lockstep bag (× real time, estimator + observer),
+  next to plain rosbags reading (AnyReader + deserialize of every message) of the same bag.
+
+Targets (issue 6): ≥ 499.5 Hz, no tick later than one period, replay ≥ 50× real time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def ours(mode: str, seconds: float, bag_dir: Path) -> tuple[dict[str, Any], Path | None]:
+    from lipschitz_ctl.config import load_scenario_config
+    from lipschitz_ctl.harness import Loop, LoopOptions
+    from lipschitz_ctl.harness.results import timing_metrics
+
+    cfg = load_scenario_config("megatorque")
+    with Loop("megatorque", cfg, LoopOptions(mode=mode, seconds=seconds, bag_dir=bag_dir,
+                                             bag_name=f"bench-{mode}")) as loop:
+        c0 = cpu_s()
+        loop.run()
+        cpu = cpu_s() - c0
+        m = timing_metrics(loop)
+        m["cpu_percent"] = 100.0 * cpu / loop.wall_s
+        return m, loop.bag
+
+
+def baseline(seconds: float) -> dict[str, Any]:
+    """Four trivial nodes, same topology and QoS, same executor type, in one process."""
+    from rclpy.clock import Clock, ClockType
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from rclpy.task import Future
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from lipschitz_ctl.harness.ros_env import ros_context
+    from msg_utils.qos import topic_qos
+
+    period = 0.002
+    n_ticks = int(seconds / period)
+    with ros_context() as ctx:
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        plant, obs, est, ctl = (Node(n, context=ctx) for n in ("b_plant", "b_observer", "b_estimator", "b_controller"))
+        q = {t: topic_qos(t, "realtime") for t in ("/joint_states", "/observer/state", "/estimator/estimate",
+                                                   "/joint_commands")}
+        pub_js = plant.create_publisher(JointState, "/b/joint_states", q["/joint_states"])
+        pub_obs = obs.create_publisher(Float64MultiArray, "/b/observer", q["/observer/state"])
+        pub_est = est.create_publisher(Float64MultiArray, "/b/estimate", q["/estimator/estimate"])
+        pub_cmd = ctl.create_publisher(Float64MultiArray, "/b/commands", q["/joint_commands"])
+        state: dict[str, Any] = {"k": 0, "sent": 0.0, "lat": [], "ticks": [], "pending": {}, "fresh": 0}
+        done = Future()
+
+        def tick() -> None:
+            now = time.perf_counter()
+            state["ticks"].append(now)
+            m = JointState()
+            m.name = ["base", "elbow"]
+            m.position = [0.0, 0.0]
+            m.velocity = [0.0, 0.0]
+            m.effort = [0.0, 0.0]
+            m.header.stamp.nanosec = state["k"]
+            state["sent"] = now
+            state["k"] += 1
+            pub_js.publish(m)
+            if state["k"] >= n_ticks:
+                done.set_result(True)
+
+        def relay(pub: Any) -> Any:
+            def cb(m: Any) -> None:
+                out = Float64MultiArray()
+                out.data = [float(m.header.stamp.nanosec)]
+                pub.publish(out)
+            return cb
+
+        def on_js(m: Any) -> None:
+            state["pending"].setdefault(m.header.stamp.nanosec, set()).add("js")
+            join(m.header.stamp.nanosec)
+
+        def on_est(m: Any) -> None:
+            k = int(m.data[0])
+            state["pending"].setdefault(k, set()).add("est")
+            join(k)
+
+        def join(k: int) -> None:
+            if state["pending"].get(k) == {"js", "est"}:
+                del state["pending"][k]
+                out = Float64MultiArray()
+                out.data = [float(k), 0.0, 0.0]
+                pub_cmd.publish(out)
+
+        def on_cmd(m: Any) -> None:
+            if int(m.data[0]) == state["k"] - 1:
+                state["lat"].append(time.perf_counter() - state["sent"])
+                state["fresh"] += 1
+
+        obs.create_subscription(JointState, "/b/joint_states", relay(pub_obs), q["/joint_states"])
+        est.create_subscription(JointState, "/b/joint_states", relay(pub_est), q["/joint_states"])
+        ctl.create_subscription(JointState, "/b/joint_states", on_js, q["/joint_states"])
+        ctl.create_subscription(Float64MultiArray, "/b/estimate", on_est, q["/estimator/estimate"])
+        plant.create_subscription(Float64MultiArray, "/b/commands", on_cmd, q["/joint_commands"])
+        ex = EventsExecutor(context=ctx)
+        for n in (plant, obs, est, ctl):
+            ex.add_node(n)
+        end = time.monotonic() + 10
+        while pub_js.get_subscription_count() < 3 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        plant.create_timer(period, tick, clock=steady)
+        c0, w0 = cpu_s(), time.perf_counter()
+        ex.spin_until_future_complete(done, timeout_sec=seconds * 3 + 10)
+        wall = time.perf_counter() - w0
+        cpu = cpu_s() - c0
+        ex.shutdown(timeout_sec=1.0)
+        for n in (plant, obs, est, ctl):
+            n.destroy_node()
+    ticks = np.asarray(state["ticks"])
+    iv = np.diff(ticks)
+    lat = np.asarray(state["lat"]) * 1e3
+    return {
+        "rate_hz": (len(ticks) - 1) / (ticks[-1] - ticks[0]),
+        "tick_interval_p99_ms": float(np.percentile(iv, 99) * 1e3),
+        "tick_interval_max_ms": float(iv.max() * 1e3),
+        "latency_p50_ms": float(np.percentile(lat, 50)),
+        "latency_p99_ms": float(np.percentile(lat, 99)),
+        "latency_max_ms": float(lat.max()),
+        "missed_ticks": int(len(ticks) - state["fresh"]),
+        "cpu_percent": 100.0 * cpu / wall,
+    }
+
+
+def replay_numbers(bag: Path) -> dict[str, Any]:
+    from rosbags.highlevel import AnyReader
+
+    from lipschitz_ctl.replay import replay_offline
+    from msg_utils.bags import typestore
+
+    r = replay_offline(bag)
+    t0 = time.perf_counter()
+    n = 0
+    with AnyReader([bag], default_typestore=typestore()) as rd:  # type: ignore[arg-type]
+        for conn, _t, data in rd.messages():
+            rd.deserialize(data, conn.msgtype)
+            n += 1
+    plain = time.perf_counter() - t0
+    return {
+        "samples": r["samples"], "duration_s": r["duration_s"], "replay_s": r["replay_s"],
+        "speed_x_realtime": r["speed_x_realtime"], "complete_replay_s": r["complete_replay_s"],
+        "speed_x_realtime_including_io": r["speed_x_realtime_including_io"],
+        "identical_to_live": r["estimate_vs_live"]["identical"] and r["observer_vs_live"]["identical"],
+        "rosbags_messages": n, "rosbags_read_deserialize_s": plain,
+        "rosbags_x_realtime": r["duration_s"] / plain,
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--skip-baseline", action="store_true")
+    args = ap.parse_args()
+    from rich.console import Console
+    from rich.table import Table
+
+    rows: list[tuple[str, str, str]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        if not args.skip_baseline:
+            b = baseline(args.seconds)
+        rt, _ = ours("realtime", args.seconds, Path(tmp))
+        ls, bag = ours("lockstep", args.seconds, Path(tmp))
+        rp = replay_numbers(bag) if bag is not None else {}
+    keys = ("rate_hz", "tick_interval_p99_ms", "tick_interval_max_ms", "latency_p50_ms", "latency_p99_ms",
+            "latency_max_ms", "missed_ticks", "cpu_percent")
+    for k in keys:
+        rows.append((f"real time: {k}", f"{rt.get(k, float('nan')):.4g}",
+                     "-" if args.skip_baseline else f"{b.get(k, float('nan')):.4g}"))
+    rows.append(("real time: ticks late by > 1 period", str(rt.get("ticks_late_by_more_than_one_period")), "-"))
+    rows.append(("real time: skipped periods", str(rt.get("skipped_periods")), "-"))
+    rows.append(("lockstep: cycles per wall second", f"{ls['lockstep_cycles_per_s']:.4g}", "-"))
+    rows.append(("lockstep: missed ticks / timeouts", f"{ls['missed_ticks']} / {ls['lockstep_timeouts']}", "-"))
+    for k, v in rp.items():
+        rows.append((f"replay: {k}", f"{v:.4g}" if isinstance(v, float) else str(v), "-"))
+    table = Table(title=f"ROS 2 loop benchmark ({args.seconds:g} s, Megatorque, 500 Hz)")
+    for c in ("quantity", "our four nodes (+ recorder)", "baseline: four trivial nodes"):
+        table.add_column(c)
+    for r in rows:
+        table.add_row(*r)
+    Console(width=140).print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
