@@ -82,6 +82,7 @@ def test_simulate_writes_figures_and_metrics(tmp_path: Path, capsys: pytest.Capt
             assert key in off[label]
         assert off[label]["rms_ratio"] == pytest.approx(off[label]["rms_e1"] / off["gamma1_zero"]["rms_e1"])
     assert off["printed"]["gamma1"] == CFG["estimator"]["gamma1"]
+    assert set(off["printed"]["I0_drift_terms"]) >= {"restoring", "rectification", "reset", "total_change"}
     assert off["printed"]["rms_e1"] == m["adaptive"]["rms_e1"]
     assert off["gamma1_zero"]["rms_e1"] == m["no_adaptation"]["rms_e1"]
     assert len(m["adaptive"]["peak_abs_e1_per_second"]) == 3
@@ -149,3 +150,21 @@ def test_local_polynomial_fit_against_closed_forms() -> None:
     assert fit["d_std"] == pytest.approx(np.std(30.0 * t[(t >= 1.0 - 1e-12) & (t < 3.0 - 1e-12)] ** 2), rel=1e-12)
     with pytest.raises(ConfigError, match="fewer samples than one window"):
         local_polynomial_fit(tr, params, 0.1, [1.0, 1.05])
+
+
+def test_inertia_drift_terms_account_for_the_bias_of_the_printed_gains() -> None:
+    # Why I_hat ends high with the printed Gamma_1: the three rates (information, rectification of the
+    # unexplained e_dot ripple, resets integrating I1_hat) must add up to the actual change of I0_hat.
+    from lipschitz_ctl.scenarios.megatorque import inertia_drift_terms
+
+    cfg = copy.deepcopy(CFG)
+    cfg["sim"]["t_final"] = 8.0
+    tr = run_closed_loop(cfg, "adaptive")
+    d = inertia_drift_terms(tr, cfg)
+    rates = d["restoring"] + d["rectification"] + d["reset"]
+    size = abs(d["restoring"]) + abs(d["rectification"]) + abs(d["reset"])
+    assert rates * d["duration"] == pytest.approx(d["total_change"], abs=0.01 * size * d["duration"])
+    assert d["restoring"] < 0 < d["rectification"] and d["reset"] > 0  # I_hat above I: pulled down, pushed up
+    assert d["rectification"] == pytest.approx(d["rectification_edot_sq"], rel=0.2)  # ~ Gamma_1 Gamma <e_dot^2>
+    with pytest.raises(ConfigError, match="need an adaptive run"):
+        inertia_drift_terms(run_closed_loop(cfg, "ideal"), cfg)

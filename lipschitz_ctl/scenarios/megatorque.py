@@ -85,6 +85,7 @@ __all__ = [
     "ClosedLoopTrace",
     "adaptation_off_metrics",
     "estimator_metrics",
+    "inertia_drift_terms",
     "local_polynomial_fit",
     "run_closed_loop",
     "simulate",
@@ -286,6 +287,49 @@ def local_polynomial_fit(tr: ClosedLoopTrace, params: MegatorqueParams, window: 
     }
 
 
+def inertia_drift_terms(tr: ClosedLoopTrace, cfg: Mapping[str, Any], *, after: float = 2.0) -> dict[str, float]:
+    """Mean rates (kg m^2/s) at which (5.93) and (5.96) move I0_hat after ``after`` s, from the measured signals.
+
+    dI0/dt = -Gamma_1[I0] e_v qr_ddot with qr_ddot = qdd_d - Gamma e_dot splits into
+
+    * ``restoring`` = -Gamma_1[I0] <e_v qdd_d>: the information term, which pulls I0_hat towards I;
+    * ``rectification`` = +Gamma_1[I0] Gamma <e_v e_dot>: since e_v = e_dot + Gamma e and <e e_dot> ~ 0,
+      this is ~ Gamma_1[I0] Gamma <e_dot^2> >= 0 for any ripple the model does not explain (reported
+      next to it as ``rectification_edot_sq``);
+    * ``reset``: each reset (5.96) adds T I1_hat to I0_hat; the sum over the resets per second.
+
+    ``total_change`` is I0_hat(end) - I0_hat(after), to be compared with the sum of the rates
+    times the duration.
+    """
+    if tr.theta_hat is None:
+        raise ConfigError("inertia drift terms need an adaptive run (theta_hat recorded)")
+    traj = DesiredTrajectory.from_config(cfg)
+    gamma = float(get(cfg, "adaptive.Gamma"))
+    g_i0 = float(get(cfg, "estimator.gamma1")[0])
+    m = tr.t >= after - 1e-12
+    t = tr.t[m]
+    qd = traj.amplitude * np.sin(traj.omega * t)
+    qd_dot = traj.amplitude * traj.omega * np.cos(traj.omega * t)
+    qd_ddot = -traj.amplitude * traj.omega**2 * np.sin(traj.omega * t)
+    e = tr.q_meas[m, 0] - qd
+    e_dot = tr.qd_meas[m, 0] - qd_dot
+    e_v = e_dot + gamma * e
+    idx = np.flatnonzero(m)
+    dt = float(tr.t[1] - tr.t[0])
+    window = float(get(cfg, "estimator.window"))
+    per = max(1, round(window / dt))
+    resets = idx[1:][np.round(tr.t[idx[1:]] / dt).astype(int) % per == 0]  # ticks that started a window
+    duration = float(t[-1] - t[0])
+    return {
+        "restoring": float(-g_i0 * np.mean(e_v * qd_ddot)),
+        "rectification": float(g_i0 * gamma * np.mean(e_v * e_dot)),
+        "rectification_edot_sq": float(g_i0 * gamma * np.mean(e_dot**2)),
+        "reset": float(window * np.sum(tr.theta_hat[resets, 1]) / duration),
+        "duration": duration,
+        "total_change": float(tr.theta_hat[idx[-1], 0] - tr.theta_hat[idx[0], 0]),
+    }
+
+
 def adaptation_off_metrics(frozen: ClosedLoopTrace, runs: list[tuple[list[float], ClosedLoopTrace]],
                            lower: FloatArray, upper: FloatArray, *, labels: tuple[str, ...]) -> dict[str, Any]:
     """The effect of turning adaptation off (Gamma_1 = 0) for each gain set in ``runs``.
@@ -424,6 +468,7 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
             frozen, [(list(get(cfg, "estimator.gamma1")), ad), (list(documented_gain), documented)],
             lower, upper, labels=("printed", "documented"),
         )
+        metrics["adaptation_off"]["printed"]["I0_drift_terms"] = inertia_drift_terms(ad, cfg)
         notes.append(
             "ratios < 1 mean the estimator improves tracking over Gamma_1 = 0: "
             f"printed Gamma_1 rms ratio {metrics['adaptation_effect']['printed_gains_rms_ratio']:.3f}, "
