@@ -203,12 +203,15 @@ def _truth_errors(
 # ---------------------------------------------------------------------------- publish
 def publish_bag(
     bag: Path | str, *, rate: float = 1.0, recover: bool = False, domain_id: int | None = None,
+    wait_subscribers: int = 0, match_timeout_s: float = 10.0,
 ) -> dict[str, Any]:
     """Play every recorded message onto its topic at ``rate`` × the recorded pace, with ``/clock``.
 
     ``/clock`` is published from the recorded timestamps each time they
-    advance (the recorded ``/clock``, if any, is replaced by it). Returns the
-    achieved message rate next to the bag's.
+    advance (the recorded ``/clock``, if any, is replaced by it). With
+    ``wait_subscribers`` it first waits (at most ``match_timeout_s``) until every
+    topic has that many subscribers. Returns the achieved message rate next to
+    the bag's.
     """
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock as ClockMsg
@@ -230,6 +233,11 @@ def publish_bag(
             pubs = {t: node.create_publisher(message_class(TOPIC_TYPES[t]), t, topic_qos(t, "lockstep"))
                     for t in {m.topic for m in msgs}}
             clock = node.create_publisher(ClockMsg, CLOCK, topic_qos(CLOCK, "lockstep"))
+            deadline = time.monotonic() + match_timeout_s
+            while wait_subscribers and time.monotonic() < deadline and any(
+                p.get_subscription_count() < wait_subscribers for p in (*pubs.values(), clock)
+            ):
+                time.sleep(0.01)
             t_bag0 = msgs[0].timestamp_ns
             wall0 = time.perf_counter()
             last_clock = -1
@@ -248,6 +256,10 @@ def publish_bag(
                     last_clock = m.timestamp_ns
                 pubs[m.topic].publish(m.data)
             wall = time.perf_counter() - wall0
+            from rclpy.duration import Duration
+
+            for pub in (*pubs.values(), clock):  # reliable: let subscribers receive the tail
+                pub.wait_for_all_acked(Duration(seconds=5))
         finally:
             node.destroy_node()
     span = (msgs[-1].timestamp_ns - t_bag0) * 1e-9
@@ -269,7 +281,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from .scenarios.base import dumps
 
     if args.publish:
-        result = publish_bag(args.bag, rate=args.rate, recover=args.recover)
+        result = publish_bag(args.bag, rate=args.rate, recover=args.recover, wait_subscribers=args.wait_subscribers)
     else:
         cfg = None
         if args.config is not None or args.scenario:
@@ -306,6 +318,8 @@ def add_command(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--publish", action="store_true", help="play the bag onto its topics with /clock")
     p.add_argument("--rate", type=float, default=1.0, help="--publish: pace factor (1 = as recorded)")
+    p.add_argument("--wait-subscribers", type=int, default=0,
+                   help="--publish: wait until every topic has this many subscribers")
     p.add_argument("--recover", action="store_true", help="use the complete chunks of a truncated bag")
     p.add_argument("--scenario", default=None, help="scenario (default: from the recorded joint names)")
     p.add_argument("--config", type=Path, default=None, help="scenario YAML (with --scenario)")

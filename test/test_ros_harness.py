@@ -282,3 +282,59 @@ def test_cli_run_prints_the_offline_keys_plus_timing(tmp_path, capfd):
     assert Path(m["bag"]).is_dir() and (Path(m["bag"]) / "metadata.yaml").is_file()
     shutil.rmtree(tmp_path / "bags")
     assert copy.deepcopy(m) == m
+
+
+def test_publish_mode_plays_the_bag_at_its_rate_with_a_clock(lockstep_runs):
+    import threading
+
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from lipschitz_ctl.harness.ros_env import ros_context
+    from lipschitz_ctl.replay import publish_bag
+    from msg_utils.qos import topic_qos
+
+    got = {"js": 0, "clock": 0, "last_clock": -1}
+    ready, stop = threading.Event(), threading.Event()
+
+    def listen() -> None:
+        with ros_context() as ctx:
+            node = Node("listener", context=ctx)
+            for topic in ("/plant/ground_truth", "/joint_commands", "/observer/state", "/estimator/estimate"):
+                node.create_subscription(Float64MultiArray, topic, lambda m: None,
+                                         topic_qos(topic, "lockstep", depth=1000))
+            node.create_subscription(JointState, "/joint_states",
+                                     lambda m: got.__setitem__("js", got["js"] + 1),
+                                     topic_qos("/joint_states", "lockstep", depth=1000))
+
+            def on_clock(m: Clock) -> None:
+                got["clock"] += 1
+                got["last_clock"] = m.clock.sec * 10**9 + m.clock.nanosec
+
+            node.create_subscription(Clock, "/clock", on_clock, topic_qos("/clock", "lockstep", depth=1000))
+            ex = EventsExecutor(context=ctx)
+            ex.add_node(node)
+            ready.set()
+            while not stop.is_set():
+                ex.spin_once(timeout_sec=0.05)
+            ex.shutdown(timeout_sec=1.0)
+            node.destroy_node()
+
+    th = threading.Thread(target=listen, daemon=True)
+    th.start()
+    assert ready.wait(10)
+    import time
+
+    r = publish_bag(lockstep_runs["runs"][0]["bag"], rate=1.0, wait_subscribers=1)
+    end = time.monotonic() + 5
+    while got["js"] < 500 and time.monotonic() < end:
+        time.sleep(0.05)
+    stop.set()
+    th.join(10)
+    assert r["messages"] == sum(n for t, n in lockstep_runs["runs"][0]["published"].items() if t != "/clock")
+    assert r["published_rate_hz"] >= 0.95 * r["bag_message_rate_hz"] > 2000  # the bag's rate, not 40 Hz
+    assert got["js"] == 500 and got["clock"] >= 500
+    assert got["last_clock"] >= 998_000_000  # sim time of the last recorded message (t = 0.998 s)

@@ -123,11 +123,13 @@ class JointVelocityObserver:
             v2 + c * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
         ])
 
-    def step(self, t: float, q_measured: Any, tau_applied: Any) -> FloatArray:
+    def step(self, t: float, q_measured: Any, tau_applied: Any, *, periods: int = 1) -> FloatArray:
         """Fuse the resolver reading at ``t``; return [q̂1, q̂2, q̇̂1, q̇̂2].
 
-        ``tau_applied`` is the torque that acted over the period ending at ``t``.
-        The first call only initializes the positions from the measurement.
+        ``tau_applied`` is the torque that acted over the ``periods`` periods
+        ending at ``t`` (more than one when samples were missed); the
+        prediction then covers all of them. The first call only initializes
+        the positions from the measurement.
 
         Raises
         ------
@@ -143,6 +145,10 @@ class JointVelocityObserver:
             self.x[0:2] = q
             self._started = True
             return self.x.copy()
+        if int(periods) < 1:
+            raise ValidationError(f"periods must be >= 1, got {periods}")
+        for _ in range(int(periods) - 1):
+            self.x = self.predict(tau)
         xp = self.predict(tau)
         e = q - xp[0:2]
         xp[0:2] += self.alpha * e

@@ -169,6 +169,13 @@ class Observer(Protocol):
     def step(self, t: float, dt: float, sample: JointSample) -> FloatArray: ...
 
 
+def periods_between(t_prev: float | None, t: float, dt: float) -> int:
+    """Control periods from the previous sample to this one (1 normally; more after missed samples)."""
+    if t_prev is None:
+        return 1
+    return max(1, round((t - t_prev) / dt))
+
+
 @dataclass
 class FlexibleLinkObserver:
     """Observer (2.50) fed from the joint states alone.
@@ -186,8 +193,9 @@ class FlexibleLinkObserver:
     def step(self, t: float, dt: float, sample: JointSample) -> FloatArray:
         y = np.concatenate([sample.position, sample.velocity])
         if self._prev is not None:
-            t_prev, y_prev = self._prev  # advance over [t_prev, t_prev + dt) with the nominal period
-            self.inner.step(t_prev, dt, y_prev, sample.effort)
+            t_prev, y_prev = self._prev  # advance over [t_prev, t_prev + n dt) in nominal periods
+            for i in range(periods_between(t_prev, t, dt)):
+                self.inner.step(t_prev + i * dt, dt, y_prev, sample.effort)
         self._prev = (t, y)
         return np.asarray(self.inner.x_hat, dtype=float).copy()
 
@@ -198,9 +206,12 @@ class ArmVelocityObserver:
 
     inner: Any
     labels: tuple[str, ...] = ("q_hat[0]", "q_hat[1]", "qd_hat[0]", "qd_hat[1]")
+    _t_prev: float | None = None
 
     def step(self, t: float, dt: float, sample: JointSample) -> FloatArray:
-        return np.asarray(self.inner.step(t, sample.position, sample.effort), dtype=float)
+        n = periods_between(self._t_prev, t, dt)
+        self._t_prev = t
+        return np.asarray(self.inner.step(t, sample.position, sample.effort, periods=n), dtype=float)
 
 
 def make_observer(scenario: str, cfg: Mapping[str, Any]) -> Observer:
