@@ -214,6 +214,7 @@ def test_controller_stopped_mid_run_watchdog_zero_torque_and_recovery(tmp_path):
         fresh = np.array(plant.log.fresh)
         cmd = np.array(plant.log.commanded)
         trips, active = plant.watchdog_trips, plant.watchdog_active
+        stale = plant.drops.counts.get("stale", 0)
     i0 = int(np.argmin(fresh))  # first period without a fresh command
     assert i0 >= 199 and fresh[:i0].all()
     for j in range(4):  # held for the first 4 missing periods ...
@@ -222,6 +223,7 @@ def test_controller_stopped_mid_run_watchdog_zero_torque_and_recovery(tmp_path):
     i1 = i0 + int(np.argmax(fresh[i0:]))  # recovery
     assert i1 > 258 and np.all(cmd[i0 + 4 : i1] == 0.0)
     assert fresh[i1:].all() and trips == 1 and not active
+    assert stale > 0  # the controller's backlog (commands for samples already past) was dropped, not applied
 
 
 def test_velocity_trip_latches_in_the_loop_and_resets_by_parameter(tmp_path):
@@ -247,6 +249,15 @@ def test_velocity_trip_latches_in_the_loop_and_resets_by_parameter(tmp_path):
     k = int(np.argmax(np.abs(vel[:, 1]) > 6 * np.pi))  # first sample over the limit
     assert k > 0 and np.all(effort[k + 1 :] == 0.0)  # zero torque from the next period on, latched
     assert res.successful and after is DriverState.ACTIVE
+
+
+def test_stamp_order_classifies_duplicates_and_out_of_order():
+    from lipschitz_ctl.nodes.suite_node import StampOrder
+
+    o = StampOrder()
+    assert o.check(1.0) is None
+    o.accept(1.0)
+    assert o.check(1.0) == "duplicate" and o.check(0.998) == "out_of_order" and o.check(1.002) is None
 
 
 def test_parameters_are_validated_with_reasons(ros_context):
