@@ -42,6 +42,19 @@ from ..validation import as_vector, positive
 FloatArray = NDArray[np.float64]
 
 
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    """Two finite floats (cheap: this runs once per sample), else :class:`ValidationError`."""
+    try:
+        if len(value) != 2:
+            raise ValidationError(f"{name} must have 2 entries, got {len(value)}")
+        a, b = float(value[0]), float(value[1])
+    except TypeError as exc:
+        raise ValidationError(f"{name} must be 2 real numbers, got {value!r}") from exc
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise ValidationError(f"{name} holds non-finite entries (NaN or Inf): {[a, b]}")
+    return a, b
+
+
 def alpha_beta_gains(bandwidth: float, dt: float) -> tuple[float, float]:
     """Corrector gains (α, β) placing both error poles at exp(−ω dt) (see the module docstring)."""
     w = positive("bandwidth", bandwidth)
@@ -84,7 +97,7 @@ class JointVelocityObserver:
         params = MegatorqueParams.from_config(cfg) if use_model else None
         return cls(params, float(cfg["drive"]["control_period"]), bandwidth, cfg["sim"]["x0"])
 
-    def predict(self, tau: FloatArray) -> FloatArray:
+    def predict(self, tau: Any) -> FloatArray:
         """x̂⁻: one RK4 step of the arm model (5.100) + (5.105) over dt with ``tau`` held.
 
         Kinematic (constant velocity) without a model. Written out in scalar
@@ -136,13 +149,13 @@ class JointVelocityObserver:
         ValidationError
             Non-finite input or time going backwards (nothing changes then).
         """
-        q = as_vector("q_measured", q_measured, size=2)
-        tau = as_vector("tau_applied", tau_applied, size=2)
+        q = _pair("q_measured", q_measured)
+        tau = _pair("tau_applied", tau_applied)
         if not math.isfinite(t) or (self._t_last is not None and t < self._t_last):
             raise ValidationError(f"time must be finite and non-decreasing, got t = {t} after {self._t_last}")
         self._t_last = t
         if not self._started:
-            self.x[0:2] = q
+            self.x[0], self.x[1] = q
             self._started = True
             return self.x.copy()
         if int(periods) < 1:
@@ -150,8 +163,11 @@ class JointVelocityObserver:
         for _ in range(int(periods) - 1):
             self.x = self.predict(tau)
         xp = self.predict(tau)
-        e = q - xp[0:2]
-        xp[0:2] += self.alpha * e
-        xp[2:4] += (self.beta / self.dt) * e
+        e1, e2 = q[0] - xp[0], q[1] - xp[1]
+        g = self.beta / self.dt
+        xp[0] += self.alpha * e1
+        xp[1] += self.alpha * e2
+        xp[2] += g * e1
+        xp[3] += g * e2
         self.x = xp
-        return self.x.copy()
+        return xp.copy()
