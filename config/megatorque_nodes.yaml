@@ -29,6 +29,7 @@ estimator:
     stale_after_s: 0.1          # real time: drop joint states older than this [s]
 controller:
   ros__parameters:
+    law: adaptive               # adaptive (5.79) + (5.97) | ideal (5.107) + (5.109)
     max_pending: 50
 recorder:
   ros__parameters:

@@ -349,3 +349,16 @@ def test_publish_mode_plays_the_bag_at_its_rate_with_a_clock(lockstep_runs):
     assert r["published_rate_hz"] >= 0.95 * r["bag_message_rate_hz"] > 2000  # the bag's rate, not 40 Hz
     assert got["js"] == 500 and got["clock"] >= 500
     assert got["last_clock"] >= 998_000_000  # sim time of the last recorded message (t = 0.998 s)
+
+
+def test_ideal_controller_over_ros_equals_offline(tmp_path):
+    from lipschitz_ctl.scenarios.megatorque import run_closed_loop
+
+    cfg = mt_cfg(0.5)
+    over = {"controller": {"law": "ideal"}}
+    with run_loop("megatorque", cfg, tmp_path, "ideal", seconds=0.5, record=False, node_overrides=over) as loop:
+        assert loop.wiring.controller_inputs == ("joint_states",)
+        loop.run()
+        tr = megatorque_trace(loop, cfg)
+    off = run_closed_loop(cfg, "ideal")
+    assert np.array_equal(tr.q, off.q) and np.array_equal(tr.tau_cmd, off.tau_cmd)

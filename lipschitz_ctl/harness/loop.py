@@ -57,7 +57,8 @@ class Loop:
         self.scenario = scenario
         self.cfg = cfg
         self.opts = opts
-        self.wiring = wiring(scenario, cfg)
+        self.law = str(node_parameters(scenario, "controller", opts.node_overrides.get("controller")).get("law", ""))
+        self.wiring = wiring(scenario, cfg, law=self.law)
         self.nodes: dict[str, Any] = {}
         self._ctx_cm: Any = None
         self.context: Any = None

@@ -136,7 +136,7 @@ def megatorque_metrics(loop: Loop, cfg: Mapping[str, Any]) -> dict[str, Any]:
     from ..scenarios.megatorque import tracking_metrics
 
     tr = megatorque_trace(loop, cfg)
-    kind = controller_law("megatorque", cfg)
+    kind = controller_law("megatorque", loop.law)
     first_cycle = 2.0 if tr.t[-1] >= 2.0 else 0.0  # runs shorter than a cycle: judge all of it
     metrics: dict[str, Any] = {kind: tracking_metrics(tr, after=first_cycle)}
     after = tr.t >= first_cycle - 1e-12

@@ -44,27 +44,37 @@ class ScenarioWiring:
     controller_inputs: tuple[str, ...]  # among "joint_states", "estimate", "observer"
 
 
-def wiring(scenario: str, cfg: Mapping[str, Any]) -> ScenarioWiring:
-    """Joint names, control period and the controller's inputs of ``scenario``."""
+def wiring(scenario: str, cfg: Mapping[str, Any], *, law: str = "") -> ScenarioWiring:
+    """Joint names, control period and the controller's inputs of ``scenario`` (with control ``law``)."""
     _check(scenario)
     if scenario == MEGATORQUE:
         dt = float(get(cfg, "drive.control_period"))
-        law = controller_law(scenario, cfg)
+        law = controller_law(scenario, law)
         inputs = ("joint_states", "estimate") if law == "adaptive" else ("joint_states",)
         return ScenarioWiring(scenario, ("base", "elbow"), dt, True, inputs)
     dt = float(get(cfg, "sim.dt"))
     return ScenarioWiring(scenario, ("motor",), dt, False, ("observer",))
 
 
-def controller_law(scenario: str, cfg: Mapping[str, Any]) -> str:
-    """``adaptive`` (5.79) or ``ideal`` (5.107) for the arm (``ros.controller`` key, default adaptive);
-    ``output_feedback`` (2.37) for the flexible link."""
-    if scenario == MEGATORQUE:
-        law = str(cfg.get("ros", {}).get("controller", "adaptive"))
-        if law not in ("adaptive", "ideal"):
-            raise ConfigError(f"megatorque ros.controller must be 'adaptive' or 'ideal', got {law!r}")
-        return law
-    return "output_feedback"
+#: Control laws per scenario; the first is the default (controller parameter ``law`` = "").
+LAWS = {MEGATORQUE: ("adaptive", "ideal"), FLEXIBLE_LINK: ("output_feedback",)}
+
+
+def controller_law(scenario: str, law: str = "") -> str:
+    """``adaptive`` (5.79) or ``ideal`` (5.107) for the arm, ``output_feedback`` (2.37) for the flexible link.
+
+    Raises
+    ------
+    ConfigError
+        If ``law`` is not one of the scenario's laws.
+    """
+    _check(scenario)
+    choices = LAWS[scenario]
+    if not law:
+        return choices[0]
+    if law not in choices:
+        raise ConfigError(f"{scenario}: controller law must be one of {list(choices)}, got {law!r}")
+    return law
 
 
 # ----------------------------------------------------------------------------- driver
@@ -291,14 +301,14 @@ class OutputFeedbackLaw:
         return np.asarray(self.controller.control(), dtype=float).reshape(-1)
 
 
-def make_control_law(scenario: str, cfg: Mapping[str, Any]) -> ControlLaw:
-    """The scenario's control law."""
+def make_control_law(scenario: str, cfg: Mapping[str, Any], law: str = "") -> ControlLaw:
+    """The scenario's control law (``law`` as in :func:`controller_law`)."""
     _check(scenario)
     if scenario == MEGATORQUE:
         from ..controllers.mechanical import AdaptiveBaseController, ElbowTorqueSchedule, IdealBaseController
 
         elbow = ElbowTorqueSchedule.from_config(cfg)
-        if controller_law(scenario, cfg) == "adaptive":
+        if controller_law(scenario, law) == "adaptive":
             return ArmAdaptiveLaw(AdaptiveBaseController.from_config(cfg), elbow)
         return ArmIdealLaw(IdealBaseController.from_config(cfg), elbow)
     from ..scenarios.flexible_link import build_design, make_controller

@@ -21,12 +21,14 @@ from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import ESTIMATE, JOINT_COMMANDS, OBSERVER_STATE
 
 from ..errors import ValidationError
-from .adapters import ARM_ESTIMATE_LABELS, ControlInputs, make_control_law, make_observer
+from .adapters import ARM_ESTIMATE_LABELS, ControlInputs, controller_law, make_control_law, make_observer, wiring
 from .common import ParamSpec, positive_int, time_of
 from .sample_consumer import SampleConsumer
 from .suite_node import StampOrder
 
 CONTROLLER_PARAMS = (
+    ParamSpec("law", "", "control law: '' = scenario default; megatorque: adaptive (5.79) | ideal (5.107)",
+              read_only=True),
     ParamSpec("max_pending", 50, "samples waiting for their other inputs before the oldest is dropped",
               positive_int),
 )
@@ -39,7 +41,9 @@ class ControllerNode(SampleConsumer):
         from std_msgs.msg import Float64MultiArray
 
         super().__init__(node_name, cfg=cfg, extra_params=CONTROLLER_PARAMS, **kwargs)
-        self.law = make_control_law(self.scenario, self.cfg)
+        self.law_name = controller_law(self.scenario, self.p["law"])
+        self.wiring = wiring(self.scenario, self.cfg, law=self.law_name)
+        self.law = make_control_law(self.scenario, self.cfg, self.law_name)
         self.inputs = self.wiring.controller_inputs
         self.pending: dict[float, dict[str, Any]] = {}
         self.pub = self.create_publisher(Float64MultiArray, JOINT_COMMANDS, self.qos(JOINT_COMMANDS))
