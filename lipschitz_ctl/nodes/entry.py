@@ -43,6 +43,13 @@ def _run(
     node = None
     try:
         node = make(ctx)
+        # Fewer, later cyclic-GC pauses on the 500 Hz path: freeze the start-up heap, collect
+        # generation 0 every 50,000 net allocations instead of 700.
+        import gc
+
+        gc.collect()
+        gc.freeze()
+        gc.set_threshold(50_000, 20, 20)
         executor = EventsExecutor(context=ctx)
         executor.add_node(node)
         # EventsExecutor.spin() of rclpy 7.1.6 never fires timers here (measured: a 10 ms timer
