@@ -140,6 +140,7 @@ class PlantNode(SuiteNode):
         self.skipped_periods = 0
         self.ticks = 0
         self._t0_wall: float | None = None
+        self._t0_stamp: float | None = None
         self._last_tick_wall: float | None = None
         self._wait_since: float | None = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -205,9 +206,18 @@ class PlantNode(SuiteNode):
 
     # --------------------------------------------------------------------- publish
     def _stamp(self) -> float:
+        """Sampling time of sample k on the node clock.
+
+        Lockstep: the plant owns the clock, t_k = k dt. Real time: t_0 + k dt with t_0 the node
+        clock at the first tick — the instant the simulated sensor is sampled, which keeps the
+        stamps on the physics' grid even when the timer fires late or whole periods are skipped
+        (the consumers' run time stamp - t_0 is then exactly k dt).
+        """
         if self.lockstep:
-            return self.k * self.dt  # the plant owns the clock: t_k = k dt
-        return self.get_clock().now().nanoseconds * 1e-9
+            return self.k * self.dt
+        if self._t0_stamp is None:
+            self._t0_stamp = self.get_clock().now().nanoseconds * 1e-9
+        return self._t0_stamp + self.k * self.dt
 
     def _publish_sample(self, reading: JointReading) -> None:
         from rosgraph_msgs.msg import Clock as ClockMsg
