@@ -119,10 +119,11 @@ def run_benchmarks(names: Sequence[str] | None = None, *, quick: bool = False) -
     unknown = [n for n in chosen if n not in found]
     if unknown:
         raise ConfigError(f"unknown benchmark(s) {unknown}; known: {sorted(found)}")
+    from rich.console import Console
     from rich.progress import Progress
 
     results = []
-    with Progress(transient=True) as progress:
+    with Progress(transient=True, console=Console(stderr=True)) as progress:
         task = progress.add_task("benchmarks", total=len(chosen))
         for name in chosen:
             progress.update(task, description=f"benchmark {name}")

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError, LipschitzCtlError
+from .progress import activity
 
 EXIT_USAGE = 2
 
@@ -131,7 +132,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if scenario.simulate is None:
         raise ConfigError(f"scenario {scenario.name!r} has no offline simulation")
     out = args.out or Path("out") / scenario.name
-    result = scenario.simulate(_scenario_config(args), out)
+    cfg = _scenario_config(args)
+    with activity(f"simulate {scenario.name}"):
+        result = scenario.simulate(cfg, out)
     finish_result(scenario.name, result, out, as_json=args.json)
     return 0
 
@@ -144,9 +147,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if scenario.run is None:
         raise ConfigError(f"scenario {scenario.name!r} has no ROS run; try `simulate`")
     out = args.out or Path("out") / f"{scenario.name}-ros"
-    result = scenario.run(
-        _scenario_config(args), out, mode=args.mode, seconds=args.seconds, bag_dir=args.bag
-    )
+    cfg = _scenario_config(args)
+    with activity(f"run {scenario.name} over ROS 2 ({args.mode})"):
+        result = scenario.run(cfg, out, mode=args.mode, seconds=args.seconds, bag_dir=args.bag)
     finish_result(scenario.name, result, out, as_json=args.json)
     return 0
 

@@ -32,7 +32,7 @@ THESIS_FIGURES: tuple[str, ...] = (
     *(f"4.{i}" for i in (2, 3, 4, 6, 7, 8)),
     *(f"5.{i}" for i in range(4, 16)),
 )
-_FIG_RE = re.compile(r"figure_(\d+)_(\d+)")
+_FIG_RE = re.compile(r"fig(?:ure)?_?(\d+)_(\d+)")
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
@@ -48,7 +48,7 @@ class Section:
 
 
 def figure_number(path: Path) -> str | None:
-    """``figure_5_12.png`` → ``"5.12"``."""
+    """``figure_5_12.png`` or ``fig5_12_name.png`` → ``"5.12"``."""
     m = _FIG_RE.search(path.stem)
     return f"{m.group(1)}.{m.group(2)}" if m else None
 
@@ -193,6 +193,7 @@ def make_report(
     out: Path, *, scenarios: Sequence[str] | None = None, ros: bool = True, ros_seconds: float | None = None
 ) -> Path:
     """Run the scenarios and write ``out/report.md``; returns its path."""
+    from rich.console import Console
     from rich.progress import Progress
 
     known = all_scenarios()
@@ -202,7 +203,7 @@ def make_report(
         raise ConfigError(f"unknown scenario(s) {unknown}; known: {sorted(known)}")
     out.mkdir(parents=True, exist_ok=True)
     sections = []
-    with Progress() as progress:
+    with Progress(console=Console(stderr=True)) as progress:
         task = progress.add_task("report", total=len(names))
         for name in names:
             progress.update(task, description=f"report: {name}")

@@ -38,6 +38,7 @@ def test_report_unknown_scenario_is_an_error(capsys: pytest.CaptureFixture[str])
 
 def test_figure_numbers() -> None:
     assert figure_number(Path("x/figure_5_12.png")) == "5.12"
+    assert figure_number(Path("out/fig4_6_tracking.png")) == "4.6"
     assert figure_number(Path("plot.png")) is None
     assert len(THESIS_FIGURES) == 26 and THESIS_FIGURES[0] == "2.1" and THESIS_FIGURES[-1] == "5.15"
 

@@ -156,5 +156,6 @@ SCENARIOS = [
         section="Example 5.1 (Sec. 5.1.5)",
         simulate=simulate,
         options=(CliOption("--case", "case", int, "parameter set of Table 5.1 (1-5)"),),
+        report_variants=tuple((f"set {n}", (f"case={n}",)) for n in range(1, 6)),
     )
 ]

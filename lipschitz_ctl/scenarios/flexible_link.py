@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import progress
 from ..config import get
 from ..controllers.output_feedback import OutputFeedbackController
 from ..design.lipschitz_constant import check_lipschitz_constant
@@ -190,6 +191,8 @@ def simulate_loop(
 
     for k in range(steps + 1):
         t = k * dt
+        if k % 500 == 0:
+            progress.update(k / steps)
         xs[k] = x
         xh[k] = obs.x_hat
         if not sampled:
