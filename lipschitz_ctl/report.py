@@ -21,7 +21,7 @@ from typing import Any
 
 from .config import load_scenario_config
 from .errors import ConfigError, LipschitzCtlError
-from .reporting import format_number
+from .reporting import agreement_text, format_number
 from .scenarios import all_scenarios
 from .scenarios.base import Comparison, Scenario, ScenarioResult, dumps, write_metrics
 
@@ -54,12 +54,10 @@ def figure_number(path: Path) -> str | None:
 
 
 def _md_table(rows: Sequence[Comparison]) -> list[str]:
-    out = ["| quantity | ours | thesis | rel. error | note |", "|---|---|---|---|---|"]
+    out = ["| quantity | ours | thesis | rel. error / bound | note |", "|---|---|---|---|---|"]
     for c in rows:
-        rel = c.rel_error
         out.append(
-            f"| {c.quantity} | {format_number(c.ours)} | {format_number(c.thesis)} | "
-            f"{'-' if rel is None else f'{rel:.2e}'} | {c.note} |"
+            f"| {c.quantity} | {format_number(c.ours)} | {c.thesis_text} | {agreement_text(c)} | {c.note} |"
         )
     return out
 

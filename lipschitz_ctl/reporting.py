@@ -39,18 +39,19 @@ def comparison_table(title: str, rows: Sequence[Comparison]) -> Any:
     from rich.table import Table
 
     table = Table(title=title)
-    for col in ("quantity", "ours", "thesis", "rel. error", "note"):
+    for col in ("quantity", "ours", "thesis", "rel. error / bound", "note"):
         table.add_column(col)
     for c in rows:
-        rel = c.rel_error
-        table.add_row(
-            c.quantity,
-            format_number(c.ours),
-            format_number(c.thesis),
-            "-" if rel is None else f"{rel:.2e}",
-            c.note,
-        )
+        table.add_row(c.quantity, format_number(c.ours), c.thesis_text, agreement_text(c), c.note)
     return table
+
+
+def agreement_text(c: Comparison) -> str:
+    """Relative error of a printed value, or whether a printed bound holds."""
+    if c.satisfied is not None:
+        return "holds" if c.satisfied else "VIOLATED"
+    rel = c.rel_error
+    return "-" if rel is None else f"{rel:.2e}"
 
 
 def print_design(name: str, result: Mapping[str, Any] | Sequence[Mapping[str, Any]]) -> None:

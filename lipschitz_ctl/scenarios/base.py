@@ -21,26 +21,48 @@ from ..errors import ConfigError
 
 @dataclass(frozen=True)
 class Comparison:
-    """One printed thesis number next to ours."""
+    """One printed thesis number next to ours.
+
+    ``relation`` is ``"≈"`` for a printed value (compared by relative error) or
+    ``"<"``/``">"`` for a printed bound (ours must be below/above it).
+    """
 
     quantity: str
     ours: float | None
     thesis: float | None
     note: str = ""
+    relation: str = "≈"
 
     @property
     def rel_error(self) -> float | None:
-        """``|ours - thesis| / |thesis|`` (``None`` if either is missing or thesis is 0)."""
-        if self.ours is None or self.thesis is None or self.thesis == 0:
+        """``|ours - thesis| / |thesis|`` for a printed value (``None`` for bounds, missing values or 0)."""
+        if self.relation != "≈" or self.ours is None or self.thesis is None or self.thesis == 0:
             return None
         return abs(self.ours - self.thesis) / abs(self.thesis)
+
+    @property
+    def satisfied(self) -> bool | None:
+        """For a bound: whether ours respects it; ``None`` for values or missing numbers."""
+        if self.relation == "≈" or self.ours is None or self.thesis is None:
+            return None
+        return self.ours < self.thesis if self.relation == "<" else self.ours > self.thesis
+
+    @property
+    def thesis_text(self) -> str:
+        """The printed number as shown in tables (with the bound's relation)."""
+        if self.thesis is None:
+            return "-"
+        value = f"{self.thesis:.6g}"
+        return value if self.relation == "≈" else f"{self.relation} {value}"
 
     def as_dict(self) -> dict[str, Any]:
         return {
             "quantity": self.quantity,
             "ours": self.ours,
             "thesis": self.thesis,
+            "relation": self.relation,
             "rel_error": self.rel_error,
+            "satisfied": self.satisfied,
             "note": self.note,
         }
 

@@ -249,7 +249,8 @@ def make_controller(d: FlexibleLinkDesign, x_hat0: FloatArray) -> OutputFeedback
     return OutputFeedbackController(d.controller.K, obs)
 
 
-def _figures(runs: dict[str, Trajectory], out: Path) -> list[Path]:
+def flexible_link_figures(runs: Mapping[str, Trajectory], out: Path) -> list[Path]:
+    """Figures 2.1-2.2 (``observer_only`` run) and 2.3-2.4 (``output_feedback`` run), for the runs given."""
     from .plotting import new_figure, plot_pair, save
 
     figs = []
@@ -266,6 +267,8 @@ def _figures(runs: dict[str, Trajectory], out: Path) -> list[Path]:
         3: ("ω_l", "link speed ω_l [rad/s]"),
     }
     for run, ctl, num, idx in specs:
+        if run not in runs:
+            continue
         tr = runs[run]
         part = "motor" if idx[0] == 0 else "link"
         fig, axes = new_figure(2, title=f"Figure 2.{num}: Example 2.1, {part} states and estimates ({ctl})")
@@ -306,7 +309,7 @@ def simulate(cfg: Mapping[str, Any], out: Path) -> ScenarioResult:
         Comparison("‖x(10 s)‖, u = −Kx̂", f["final_norm_x"], None, "thesis: converges rapidly"),
         Comparison("‖x − x̂‖(10 s), u = −Kx̂", f["final_norm_x_error"], None, "thesis: estimates converge"),
     ]
-    figures = _figures(runs, out)
+    figures = flexible_link_figures(runs, out)
     return ScenarioResult(metrics=metrics, comparison=comparison, figures=figures)
 
 

@@ -57,6 +57,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import progress
 from ..config import get
 from ..controllers.mechanical import (
     AdaptiveBaseController,
@@ -403,29 +404,41 @@ def _figures(cfg: Mapping[str, Any], ad: ClosedLoopTrace, ideal: ClosedLoopTrace
     return figs
 
 
-def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
-    """Run Sec. 5.2.3 offline: adaptive, ideal, Gamma_1 = 0 and faster-adaptation runs; Figs. 5.9-5.15."""
-    params = MegatorqueParams.from_config(cfg)
-    ad = run_closed_loop(cfg, "adaptive")
-    ideal = run_closed_loop(cfg, "ideal")
-    metrics: dict[str, Any] = {"adaptive": tracking_metrics(ad), "ideal": tracking_metrics(ideal)}
+def experiment_metrics(cfg: Mapping[str, Any], ad: ClosedLoopTrace, ideal: ClosedLoopTrace) -> dict[str, Any]:
+    """The Sec. 5.2.3 metrics of an adaptive and an ideal run (offline or over ROS alike).
 
-    after = ad.t >= 2.0 - 1e-12
+    Keys: ``adaptive`` and ``ideal`` (:func:`tracking_metrics`), ``I_mean``,
+    ``I_peak_to_peak``, ``d_amplitude`` (half peak-to-peak in phase 1),
+    ``elbow_speed_phase1``/``2`` (means over ``sim.phase1_window``/``2``),
+    ``estimates_in_box`` and the estimator summaries.
+    """
+    params = MegatorqueParams.from_config(cfg)
+    first = 2.0 if ad.t[-1] >= 2.0 else 0.0  # a run shorter than one 2-s cycle is judged as a whole
+    metrics: dict[str, Any] = {
+        "adaptive": tracking_metrics(ad, after=first),
+        "ideal": tracking_metrics(ideal, after=first),
+        "metrics_after_s": first,
+    }
+    after = ad.t >= first - 1e-12
     metrics["I_mean"] = float(np.mean(ad.I_true[after]))
     metrics["I_peak_to_peak"] = float(np.ptp(ad.I_true[after]))
     w1 = get(cfg, "sim.phase1_window")
     w2 = get(cfg, "sim.phase2_window")
-    speed1, m1 = _window_mean(ad, ad.qd[:, 1], w1)
-    speed2, m2 = _window_mean(ad, ad.qd[:, 1], w2)
-    metrics["d_amplitude"] = 0.5 * float(np.ptp(ad.d_true[m1]))
-    metrics["d_amplitude_phase2"] = 0.5 * float(np.ptp(ad.d_true[m2]))
-    metrics["elbow_speed_phase1"] = speed1
-    metrics["elbow_speed_phase2"] = speed2
+    # A run shorter than a phase window (e.g. a few seconds over ROS) has no number for it: None.
+    for key, amp_key, window in (("elbow_speed_phase1", "d_amplitude", w1),
+                                 ("elbow_speed_phase2", "d_amplitude_phase2", w2)):
+        if ad.t[-1] + 1e-12 < float(window[1]):
+            metrics[key] = metrics[amp_key] = None
+            continue
+        speed, mask = _window_mean(ad, ad.qd[:, 1], window)
+        metrics[key] = speed
+        metrics[amp_key] = 0.5 * float(np.ptp(ad.d_true[mask]))
     metrics["elbow_peak_speed"] = float(np.max(np.abs(ad.qd_meas[:, 1])))
     metrics["rated_max_speed"] = params.max_speed_rad
     lower = np.asarray(get(cfg, "estimator.lower"), dtype=float)
     upper = np.asarray(get(cfg, "estimator.upper"), dtype=float)
-    assert ad.theta_hat is not None and ad.theta_star is not None
+    if ad.theta_hat is None or ad.theta_star is None:
+        raise ConfigError("experiment metrics need the adaptive run's estimates (theta_hat, theta_star)")
     metrics["estimates_in_box"] = bool(np.all((ad.theta_hat > lower) & (ad.theta_hat < upper)))
     metrics["estimate_min"] = ad.theta_hat.min(axis=0).tolist()
     metrics["estimate_max"] = ad.theta_hat.max(axis=0).tolist()
@@ -436,18 +449,54 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
     window = float(get(cfg, "estimator.window"))
     metrics["local_polynomial_fit"] = {
         "window": window,
-        "phase1": local_polynomial_fit(ad, params, window, w1),
-        "phase2": local_polynomial_fit(ad, params, window, w2),
+        "phase1": local_polynomial_fit(ad, params, window, w1) if metrics["elbow_speed_phase1"] is not None else None,
+        "phase2": local_polynomial_fit(ad, params, window, w2) if metrics["elbow_speed_phase2"] is not None else None,
     }
     metrics["fc_hat_final"] = float(ad.theta_star[-1, 3])
     metrics["fv_hat_final"] = float(ad.theta_star[-1, 2])
+    return metrics
+
+
+def experiment_comparison(cfg: Mapping[str, Any], metrics: Mapping[str, Any]) -> list[Comparison]:
+    """Our Sec. 5.2.3 numbers next to the thesis's (from :func:`experiment_metrics`)."""
+    w1 = get(cfg, "sim.phase1_window")
+    w2 = get(cfg, "sim.phase2_window")
+    return [
+        Comparison("adaptive peak |e1| after 2 s [rad]", metrics["adaptive"]["peak_abs_e1"], 0.04,
+                   "thesis's experiment; the simulation has no unmodelled dynamics", relation="<"),
+        Comparison("ideal peak |e1| after 2 s [rad]", metrics["ideal"]["peak_abs_e1"], None,
+                   "thesis: slightly smaller than adaptive"),
+        Comparison("I(t) mean [kg m^2]", metrics["I_mean"], 3.15, "(5.103)"),
+        Comparison("I(t) peak-to-peak [kg m^2]", metrics["I_peak_to_peak"], 0.11, "(5.103)"),
+        Comparison("d(t) amplitude, tau2 = 4 N m [N m]", metrics["d_amplitude"], 50.0, "half peak-to-peak (5.104)"),
+        Comparison("elbow speed, tau2 = 4 N m [rad/s]", metrics["elbow_speed_phase1"], 20.0, f"mean over {w1} s"),
+        Comparison("elbow speed, tau2 = 3 N m [rad/s]", metrics["elbow_speed_phase2"], 6.0, f"mean over {w2} s"),
+        Comparison("adaptive peak |tau1| after 2 s [N m]", metrics["adaptive"]["peak_abs_tau1"], 240.0,
+                   "rated base torque", relation="<"),
+    ]
+
+
+experiment_figures = _figures
+
+
+def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
+    """Run Sec. 5.2.3 offline: adaptive, ideal, Gamma_1 = 0 and faster-adaptation runs; Figs. 5.9-5.15."""
+    ad = run_closed_loop(cfg, "adaptive")
+    progress.update(0.25)
+    ideal = run_closed_loop(cfg, "ideal")
+    progress.update(0.4)
+    metrics = experiment_metrics(cfg, ad, ideal)
+    lower = np.asarray(get(cfg, "estimator.lower"), dtype=float)
+    upper = np.asarray(get(cfg, "estimator.upper"), dtype=float)
 
     notes = []
     if bool(get(cfg, "sim.compare_no_adaptation")):
         n_coef = len(get(cfg, "estimator.gamma1"))
         frozen = run_closed_loop(_with_gamma1(cfg, [0.0] * n_coef), "adaptive")
+        progress.update(0.55)
         fast_gain = get(cfg, "sim.fast_gamma1")
         fast = run_closed_loop(_with_gamma1(cfg, fast_gain), "adaptive")
+        progress.update(0.7)
         metrics["no_adaptation"] = tracking_metrics(frozen)
         fm = tracking_metrics(fast)
         assert fast.theta_hat is not None
@@ -464,6 +513,7 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
         }
         documented_gain = get(cfg, "sim.documented_gamma1")
         documented = run_closed_loop(_with_gamma1(cfg, documented_gain), "adaptive")
+        progress.update(0.85)
         metrics["adaptation_off"] = adaptation_off_metrics(
             frozen, [(list(get(cfg, "estimator.gamma1")), ad), (list(documented_gain), documented)],
             lower, upper, labels=("printed", "documented"),
@@ -477,20 +527,8 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
         )
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = _figures(cfg, ad, ideal, out_dir)
-    comparison = [
-        Comparison("adaptive peak |e1| after 2 s [rad]", metrics["adaptive"]["peak_abs_e1"], 0.04,
-                   "thesis: < 0.04 rad (experiment); simulation has no unmodelled dynamics"),
-        Comparison("ideal peak |e1| after 2 s [rad]", metrics["ideal"]["peak_abs_e1"], None,
-                   "thesis: slightly smaller than adaptive"),
-        Comparison("I(t) mean [kg m^2]", metrics["I_mean"], 3.15, "(5.103)"),
-        Comparison("I(t) peak-to-peak [kg m^2]", metrics["I_peak_to_peak"], 0.11, "(5.103)"),
-        Comparison("d(t) amplitude, tau2 = 4 N m [N m]", metrics["d_amplitude"], 50.0, "half peak-to-peak (5.104)"),
-        Comparison("elbow speed, tau2 = 4 N m [rad/s]", metrics["elbow_speed_phase1"], 20.0, f"mean over {w1} s"),
-        Comparison("elbow speed, tau2 = 3 N m [rad/s]", metrics["elbow_speed_phase2"], 6.0, f"mean over {w2} s"),
-        Comparison("adaptive peak |tau1| after 2 s [N m]", metrics["adaptive"]["peak_abs_tau1"], 240.0,
-                   "rated base torque (limit)"),
-    ]
+    figures = experiment_figures(cfg, ad, ideal, out_dir)
+    comparison = experiment_comparison(cfg, metrics)
     return ScenarioResult(metrics=metrics, comparison=comparison, figures=figures, notes=notes)
 
 
