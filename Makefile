@@ -13,8 +13,10 @@ $(STAMP): scripts/setup.sh requirements.txt requirements-ros.txt pyproject.toml 
 	bash scripts/setup.sh
 	touch $(STAMP)
 
+# The NSK Megatorque experiment (Sec. 5.2.3) over the four ROS 2 nodes, lockstep (reproducible):
+# bag under bags/, Figures 5.9-5.15 and metrics under out/megatorque, table vs the thesis on stdout.
 run: setup
-	$(BIN)/lipschitz-ctl simulate flexible-link --out out/flexible-link
+	$(BIN)/lipschitz-ctl run megatorque --mode lockstep --seconds 30 --bag bags --out out/megatorque
 
 lint: setup
 	$(BIN)/ruff check lipschitz_ctl msg_utils test benchmarks
