@@ -427,7 +427,7 @@ def experiment_metrics(cfg: Mapping[str, Any], ad: ClosedLoopTrace, ideal: Close
     # A run shorter than a phase window (e.g. a few seconds over ROS) has no number for it: None.
     for key, amp_key, window in (("elbow_speed_phase1", "d_amplitude", w1),
                                  ("elbow_speed_phase2", "d_amplitude_phase2", w2)):
-        if ad.t[-1] + 1e-12 < float(window[1]):
+        if ad.t[-1] + float(ad.t[1] - ad.t[0]) < float(window[1]) - 1e-9:  # the run must cover the window
             metrics[key] = metrics[amp_key] = None
             continue
         speed, mask = _window_mean(ad, ad.qd[:, 1], window)
