@@ -62,3 +62,23 @@ def test_list_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["list", "--json"]) == 0
     names = {row["name"] for row in json.loads(capsys.readouterr().out)}
     assert "flexible-link" in names
+
+
+def test_missing_bag_is_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["replay", str(tmp_path / "no-bag")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bag not found" in err
+
+
+def test_infeasible_lmi_design_is_one_line_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["design", "large-scale-lmi", "--set", "lmi.margin=1000"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "solver status" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["list", "design", "simulate", "run", "replay", "report", "bench"])
+def test_every_subcommand_has_help_with_examples(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as ei:
+        main([command, "--help"])
+    assert ei.value.code == 0
+    assert "example" in capsys.readouterr().out
