@@ -83,6 +83,26 @@ def check_observable(A: FloatArray, C: FloatArray) -> None:
         )
 
 
+def require_delta_condition(condition: str, lhs_text: str, lhs: float, rhs_text: str, d: float) -> float:
+    """Check ``lhs < δ²`` (the form of (2.16), (2.35), (2.48), (2.56)); return the margin δ² − lhs.
+
+    Raises
+    ------
+    AssumptionError
+        Naming ``condition`` with both sides and δ.
+    """
+    margin = d**2 - lhs
+    if margin <= 0:
+        raise AssumptionError(
+            condition,
+            f"{lhs_text} = {lhs:.6g} is not < {rhs_text} = {d**2:.6g} (δ = {d:.6g})",
+            lhs=lhs,
+            rhs=d**2,
+            delta=d,
+        )
+    return margin
+
+
 # ----------------------------------------------------------------------------- results
 
 
@@ -176,15 +196,7 @@ def design_observer(
     check_observable(Am, Cm)
     nC = float(np.linalg.norm(Cm, 2))
     d = delta(Am, np.sqrt(g**2 + eps) / nC * Cm)
-    margin = d**2 - (g**2 + eta)
-    if margin <= 0:
-        raise AssumptionError(
-            "(2.48)",
-            f"γ′² + η_o = {g**2 + eta:.6g} is not < δ²(A′, √(γ′²+ε_o)/||C′|| C′) = {d**2:.6g} (δ = {d:.6g})",
-            lhs=g**2 + eta,
-            rhs=d**2,
-            delta=d,
-        )
+    margin = require_delta_condition("(2.48)", "γ′² + η_o", g**2 + eta, "δ²(A′, √(γ′²+ε_o)/||C′|| C′)", d)
     n = Am.shape[0]
     Q = (g**2 + eta) * np.eye(n) - (g**2 + eps) / nC**2 * (Cm.T @ Cm)
     sol = solve_are_details(Am, np.eye(n), Q, solution=solution)
@@ -224,15 +236,7 @@ def design_state_feedback(
     check_controllable(Am, Bm)
     nB = float(np.linalg.norm(Bm, 2))
     d = delta(Am.T, np.sqrt(g**2 + eta) / nB * Bm.T)
-    margin = d**2 - (g**2 + eta)
-    if margin <= 0:
-        raise AssumptionError(
-            "(2.56)",
-            f"γ′² + η_c = {g**2 + eta:.6g} is not < δ²(A′ᵀ, √(γ′²+η_c)/||B′|| B′ᵀ) = {d**2:.6g} (δ = {d:.6g})",
-            lhs=g**2 + eta,
-            rhs=d**2,
-            delta=d,
-        )
+    margin = require_delta_condition("(2.56)", "γ′² + η_c", g**2 + eta, "δ²(A′ᵀ, √(γ′²+η_c)/||B′|| B′ᵀ)", d)
     n = Am.shape[0]
     R = np.eye(n) - (Bm @ Bm.T) / nB**2
     sol = solve_are_details(Am, R, (g**2 + eta) * np.eye(n), solution=solution)

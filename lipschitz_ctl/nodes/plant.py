@@ -328,12 +328,7 @@ class PlantNode(SuiteNode):
         if self.finished:
             return
         if self._done():
-            # the command for the final sample was computed; do not integrate past t_final
-            cmd, fresh = self._effort_to_apply()
-            if self.keep_log:
-                self.log.commanded.append(np.asarray(cmd, dtype=float).copy())
-                self.log.fresh.append(fresh)
-            self.stop()
+            self._finish()
             return
         self._publish_sample(self._apply_and_read())
         self._wait_since = time.monotonic()
@@ -376,13 +371,17 @@ class PlantNode(SuiteNode):
                 if self._done():
                     break
         if self._done():
-            cmd, fresh = self._effort_to_apply()
-            if self.keep_log:
-                self.log.commanded.append(np.asarray(cmd, dtype=float).copy())
-                self.log.fresh.append(fresh)
-            self.stop()
+            self._finish()
             return
         self._publish_sample(self._apply_and_read())
+
+    def _finish(self) -> None:
+        """Log the command computed for the final sample and stop; never integrate past t_final."""
+        cmd, fresh = self._effort_to_apply()
+        if self.keep_log:
+            self.log.commanded.append(np.asarray(cmd, dtype=float).copy())
+            self.log.fresh.append(fresh)
+        self.stop()
 
     # ------------------------------------------------------------------- parameters
     def _on_params(self, params: Any) -> Any:
