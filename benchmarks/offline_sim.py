@@ -45,6 +45,8 @@ def run(quick: bool = False) -> BenchResult:
         rows.append([f"megatorque {kind}, {t_final:g} s at 2 ms", ticks, sec, 1e6 * sec / ticks,
                      "yes" if scaled <= TARGET_S else "NO"])
         summary[f"megatorque_{kind}_30s_s"] = scaled
+        if kind == "adaptive":
+            summary["offline_speed_x_realtime"] = 30.0 / scaled
 
     n = 3000
     sim = ArmSimulator.from_config(cfg)
@@ -73,7 +75,7 @@ def run(quick: bool = False) -> BenchResult:
         title="Chapter 5 offline runs (wall time, best of repeats)",
         columns=["what", "steps", "total [s]", "per step [µs]", f"30-s run <= {TARGET_S:g} s"],
         rows=[[c if c is not None else "-" for c in r] for r in rows],
-        summary={"offline_sim": summary},
+        summary={"offline_sim": summary, "offline_speed_x_realtime": summary["offline_speed_x_realtime"]},
         notes=["per-tick pieces are measured alone; the loop adds recording and the per-tick order of the contract"],
     )
 

@@ -51,8 +51,13 @@ def ours(mode: str, seconds: float, bag_dir: Path) -> tuple[dict[str, Any], Path
         return m, loop.bag
 
 
-def baseline(seconds: float) -> dict[str, Any]:
-    """Four trivial nodes, same topology and QoS, same executor type, in one process."""
+def baseline(seconds: float, *, lockstep: bool = False) -> dict[str, Any]:
+    """Four trivial nodes, same topology and QoS, same executor type, in one process.
+
+    ``lockstep``: no timer; the trivial plant publishes sample k + 1 as soon as the
+    command for sample k arrives (what the real plant does in lockstep, minus numerics),
+    with the lockstep QoS, and the result is cycles per wall second.
+    """
     from rclpy.clock import Clock, ClockType
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
@@ -68,8 +73,8 @@ def baseline(seconds: float) -> dict[str, Any]:
     with ros_context() as ctx:
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         plant, obs, est, ctl = (Node(n, context=ctx) for n in ("b_plant", "b_observer", "b_estimator", "b_controller"))
-        q = {t: topic_qos(t, "realtime") for t in ("/joint_states", "/observer/state", "/estimator/estimate",
-                                                   "/joint_commands")}
+        q = {t: topic_qos(t, "lockstep" if lockstep else "realtime")
+             for t in ("/joint_states", "/observer/state", "/estimator/estimate", "/joint_commands")}
         pub_js = plant.create_publisher(JointState, "/b/joint_states", q["/joint_states"])
         pub_obs = obs.create_publisher(Float64MultiArray, "/b/observer", q["/observer/state"])
         pub_est = est.create_publisher(Float64MultiArray, "/b/estimate", q["/estimator/estimate"])
@@ -119,6 +124,8 @@ def baseline(seconds: float) -> dict[str, Any]:
             if int(m.data[0]) == state["k"] - 1:
                 state["lat"].append(time.perf_counter() - state["sent"])
                 state["fresh"] += 1
+                if lockstep and not done.done():
+                    tick()
 
         obs.create_subscription(JointState, "/b/joint_states", relay(pub_obs), q["/joint_states"])
         est.create_subscription(JointState, "/b/joint_states", relay(pub_est), q["/joint_states"])
@@ -131,8 +138,11 @@ def baseline(seconds: float) -> dict[str, Any]:
         end = time.monotonic() + 10
         while pub_js.get_subscription_count() < 3 and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
-        plant.create_timer(period, tick, clock=steady)
         c0, w0 = cpu_s(), time.perf_counter()
+        if lockstep:
+            tick()
+        else:
+            plant.create_timer(period, tick, clock=steady)
         ex.spin_until_future_complete(done, timeout_sec=seconds * 3 + 10)
         wall = time.perf_counter() - w0
         cpu = cpu_s() - c0
@@ -142,6 +152,8 @@ def baseline(seconds: float) -> dict[str, Any]:
     ticks = np.asarray(state["ticks"])
     iv = np.diff(ticks)
     lat = np.asarray(state["lat"]) * 1e3
+    if lockstep:
+        return {"lockstep_cycles_per_s": len(ticks) / wall, "cpu_percent": 100.0 * cpu / wall}
     return {
         "rate_hz": (len(ticks) - 1) / (ticks[-1] - ticks[0]),
         "tick_interval_p99_ms": float(np.percentile(iv, 99) * 1e3),
@@ -176,6 +188,58 @@ def replay_numbers(bag: Path) -> dict[str, Any]:
         "rosbags_messages": n, "rosbags_read_deserialize_s": plain,
         "rosbags_x_realtime": r["duration_s"] / plain,
     }
+
+
+def run(quick: bool = False) -> Any:
+    """``lipschitz-ctl bench`` entry: real time and lockstep next to the trivial-node baselines, and replay."""
+    from lipschitz_ctl.bench import BenchResult
+
+    seconds = 5.0 if quick else 30.0
+    with tempfile.TemporaryDirectory() as tmp:
+        b_rt = baseline(seconds)
+        rt, _ = ours("realtime", seconds, Path(tmp))
+        b_ls = baseline(seconds, lockstep=True)
+        ls, bag = ours("lockstep", seconds, Path(tmp))
+        rp = replay_numbers(bag) if bag is not None else {}
+    rows: list[list[Any]] = []
+    for k in ("rate_hz", "tick_interval_p50_ms", "tick_interval_p99_ms", "tick_interval_max_ms", "latency_p50_ms",
+              "latency_p99_ms", "latency_max_ms", "missed_ticks", "cpu_percent"):
+        ours_v, base_v = rt.get(k), b_rt.get(k)
+        ratio = ours_v / base_v if isinstance(ours_v, (int, float)) and base_v else None
+        rows.append([f"real time: {k}", ours_v, "-" if base_v is None else base_v, "-" if ratio is None else ratio])
+    rows.append(["real time: ticks late by > 1 period", rt.get("ticks_late_by_more_than_one_period"), "-", "-"])
+    rows.append(["lockstep: cycles per wall second", ls["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"],
+                 ls["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"]])
+    rows.append(["replay: × real time (estimator + observer)", rp.get("speed_x_realtime"), "-", "-"])
+    rows.append(["replay: × real time incl. bag reading", rp.get("speed_x_realtime_including_io"),
+                 rp.get("rosbags_x_realtime"), "-"])
+    rows.append(["replay: identical to live estimates", rp.get("identical_to_live"), "-", "-"])
+    summary = {
+        "realtime": {
+            "rate_hz": rt.get("rate_hz"),
+            "tick_interval_p99_ms": rt.get("tick_interval_p99_ms"),
+            "latency_p99_ms": rt.get("latency_p99_ms"),
+            "missed_ticks": rt.get("missed_ticks"),
+            "ticks_late_by_more_than_one_period": rt.get("ticks_late_by_more_than_one_period"),
+            "cpu_percent": rt.get("cpu_percent"),
+            "baseline_cpu_percent": b_rt.get("cpu_percent"),
+            "baseline_rate_hz": b_rt.get("rate_hz"),
+            "baseline_latency_p99_ms": b_rt.get("latency_p99_ms"),
+        },
+        "lockstep_cycles_per_s": ls["lockstep_cycles_per_s"],
+        "baseline_lockstep_cycles_per_s": b_ls["lockstep_cycles_per_s"],
+        "replay_speed_x_realtime": rp.get("speed_x_realtime"),
+        "replay_speed_x_realtime_including_io": rp.get("speed_x_realtime_including_io"),
+        "rosbags_read_x_realtime": rp.get("rosbags_x_realtime"),
+    }
+    return BenchResult(
+        title=f"ROS 2 loop: Megatorque nodes vs four trivial nodes, same topology, same process ({seconds:g} s)",
+        columns=["quantity", "our nodes (+ recorder)", "baseline: trivial nodes / plain rosbags", "ratio"],
+        rows=rows,
+        summary=summary,
+        notes=["targets: >= 499.5 Hz, tick p99 <= 2.3 ms, latency p99 <= 1 ms, CPU <= 1.5x baseline, "
+               "lockstep >= 3000 cycles/s, replay >= 50x real time"],
+    )
 
 
 def main() -> int:
