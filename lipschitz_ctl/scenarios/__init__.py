@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
+import re
 from functools import cache
 
 from ..errors import ConfigError
@@ -16,9 +17,16 @@ from .base import Scenario
 __all__ = ["Scenario", "all_scenarios", "get_scenario"]
 
 
+def _thesis_order(s: Scenario) -> tuple[tuple[int, ...], str]:
+    """Sort key: the first number in ``section`` ("Example 2.1" → (2, 1), "Sec. 5.2.3" → (5, 2, 3))."""
+    m = re.search(r"(\d+(?:\.\d+)*)", s.section)
+    nums = tuple(int(x) for x in m.group(1).split(".")) if m else (99,)
+    return nums, s.name
+
+
 @cache
 def all_scenarios() -> dict[str, Scenario]:
-    """Every registered scenario, by name, in discovery order."""
+    """Every registered scenario, by name, in the thesis's order."""
     found: dict[str, Scenario] = {}
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if info.name.startswith("_") or info.name in {"base", "plotting"}:
@@ -28,7 +36,7 @@ def all_scenarios() -> dict[str, Scenario]:
             if scenario.name in found:
                 raise RuntimeError(f"scenario {scenario.name!r} registered twice")
             found[scenario.name] = scenario
-    return found
+    return {s.name: s for s in sorted(found.values(), key=_thesis_order)}
 
 
 def get_scenario(name: str) -> Scenario:
