@@ -1,12 +1,16 @@
 """``lipschitz-ctl replay BAG``: the estimator and observer offline over a recorded run.
 
-Offline (default): the joint states of the bag are played through a
-:class:`~lipschitz_ctl.drivers.bag_replay.BagReplayDriver` into the same
-estimator and observer adapters the nodes use, as fast as possible; the
-estimates are compared with the ground truth recorded in the bag and with
-the estimates the nodes published live (a lockstep bag must be reproduced
-exactly). ``--publish`` instead plays every recorded message back onto its
-topic, with a ``/clock``, at ``--rate`` × the recorded pace.
+Offline (default): the joint states of the bag are decoded in one batch
+(the decoding, checks and time order of
+:class:`~lipschitz_ctl.drivers.bag_replay.BagReplayDriver`) and fed, as fast
+as possible, to the estimator and observer the nodes use: for the arm
+through their batch ``run`` methods (bit for bit the node adapters' per-sample
+``step``, with the inputs validated once, not at every sample), for the other
+scenarios through the node adapters themselves. The estimates are compared
+with the ground truth recorded in the bag and with the estimates the nodes
+published live (a lockstep bag must be reproduced exactly). ``--publish``
+instead plays every recorded message back onto its topic, with a
+``/clock``, at ``--rate`` × the recorded pace.
 
 A truncated or corrupted bag is an error naming what is wrong; with
 ``--recover`` everything in its complete chunks is used.
@@ -60,6 +64,85 @@ def _scenario_of(names: tuple[str, ...]) -> str:
     raise ConfigError(f"cannot tell the scenario from joints {list(names)}; pass --scenario")
 
 
+@dataclass
+class JointStates:
+    """The bag's joint states in time order, joints in the scenario's order: stamps (N,), arrays (N, n)."""
+
+    stamp: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+def _joint_states(bag: Path | str, messages: list[bags.RawMessage], joint_names: tuple[str, ...]) -> JointStates:
+    """Decode every ``/joint_states`` message in one batch, as ``BagReplayDriver`` does (same checks and order).
+
+    Raises
+    ------
+    BagError
+        Undecodable joint states or joints other than ``joint_names``.
+    """
+    from msg_utils.batch_decode import decode_joint_states
+    from msg_utils.errors import MalformedMessageError
+
+    try:
+        batch = decode_joint_states([m.data for m in messages if m.topic == JOINT_STATES])
+    except MalformedMessageError as exc:
+        raise BagError(f"bag {bag}: {JOINT_STATES} cannot be decoded ({exc})") from exc
+    if set(batch.names) != set(joint_names):
+        raise BagError(f"bag {bag} records joints {list(batch.names)}, expected {list(joint_names)}")
+    order = [batch.names.index(n) for n in joint_names]
+    idx = np.argsort(batch.stamp, kind="stable")
+    rows = np.ix_(idx, np.array(order, dtype=np.intp))
+    return JointStates(batch.stamp[idx], batch.position[rows], batch.velocity[rows], batch.effort[rows])
+
+
+def _replay_arm(
+    cfg: Mapping[str, Any], dt: float, js: JointStates, times: list[float], observer_params: Mapping[str, Any]
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """Megatorque: the estimator and observer over all samples through their batch ``run`` methods.
+
+    Row k equals what the node adapters (``ArmEstimator``, ``ArmVelocityObserver``)
+    return for sample k, bit for bit: same inner classes, same arithmetic, the
+    inputs validated once instead of per sample.
+    """
+    from .controllers.mechanical import BaseLinkEstimator
+    from .estimation.joint_velocity_observer import JointVelocityObserver
+    from .nodes.adapters import ARM_ESTIMATE_LABELS, periods_between
+
+    est = BaseLinkEstimator.from_config(cfg).run(times, dt, js.position[:, 0], js.velocity[:, 0])
+    # pack_arm_estimate, for all rows at once: theta_hat, theta_star, phi_star, t0, reset
+    E = np.column_stack([est.theta_hat, est.theta_star, est.phi_star, est.t0, est.reset.astype(float)])
+    observer = JointVelocityObserver.from_config(
+        cfg, bandwidth=float(observer_params.get("velocity_bandwidth", 60.0)),
+        use_model=bool(observer_params.get("use_model", True)),
+    )
+    periods = [periods_between(p, t, dt) for p, t in zip([None, *times[:-1]], times)]
+    O = observer.run(times, js.position, js.effort, periods)
+    return E, O, ARM_ESTIMATE_LABELS
+
+
+def _replay_adapters(
+    name: str, cfg: Mapping[str, Any], dt: float, joint_names: tuple[str, ...], js: JointStates, times: list[float]
+) -> tuple[np.ndarray | None, np.ndarray, tuple[str, ...]]:
+    """Other scenarios: the node adapters sample by sample (estimate rows or None, observer rows, labels)."""
+    from msg_utils.conversions import JointSample
+
+    from .nodes.adapters import make_estimator, make_observer
+
+    estimator = make_estimator(name, cfg)
+    observer = make_observer(name, cfg)
+    est_rows: list[np.ndarray] = []
+    obs_rows: list[np.ndarray] = []
+    for k, t in enumerate(times):
+        sample = JointSample(joint_names, js.position[k], js.velocity[k], js.effort[k], float(js.stamp[k]))
+        if estimator is not None:
+            est_rows.append(estimator.step(t, dt, sample))
+        obs_rows.append(observer.step(t, dt, sample))
+    E = np.array(est_rows) if estimator is not None else None
+    return E, np.array(obs_rows), estimator.labels if estimator is not None else ()
+
+
 def replay_offline(
     bag: Path | str,
     *,
@@ -79,12 +162,8 @@ def replay_offline(
     BagError
         Missing, truncated (without ``recover``) or empty bag.
     """
-    from msg_utils.conversions import JointSample
-
     from .config import load_scenario_config
-    from .drivers.bag_replay import BagReplayDriver
-    from .estimation.joint_velocity_observer import JointVelocityObserver
-    from .nodes.adapters import ArmVelocityObserver, make_estimator, make_observer, wiring
+    from .nodes.adapters import wiring
     from .nodes.common import time_of
 
     t_load = time.perf_counter()
@@ -100,34 +179,24 @@ def replay_offline(
     lockstep = any(m.topic == CLOCK for m in rec.messages)
     load_s = time.perf_counter() - t_load
 
-    # --- the replay proper: driver -> estimator / observer, as fast as possible
+    # --- the replay proper: decode -> estimator / observer, as fast as possible
     t0 = time.perf_counter()
-    driver = BagReplayDriver(bag, w.joint_names, dt=w.dt, messages=rec.messages, with_truth=False)
-    driver.configure()
-    driver.activate()
-    estimator = make_estimator(name, cfg)
-    if name == "megatorque":
-        op = dict(observer_params or {})
-        observer: Any = ArmVelocityObserver(JointVelocityObserver.from_config(
-            cfg, bandwidth=float(op.get("velocity_bandwidth", 60.0)), use_model=bool(op.get("use_model", True))
-        ))
+    js = _joint_states(bag, rec.messages, w.joint_names)
+    if lockstep or not js.stamp.size:
+        times = [time_of(s, origin=None, dt=w.dt) for s in js.stamp.tolist()]
     else:
-        observer = make_observer(name, cfg)
-    est_out: dict[float, np.ndarray] = {}
-    obs_out: dict[float, np.ndarray] = {}
-    origin: float | None = None
-    while driver.remaining:
-        r = driver.read()
-        sample = JointSample(w.joint_names, r.position, r.velocity, r.effort, r.t)
-        if not lockstep and origin is None:
-            origin = r.t
-        t = time_of(r.t, origin=None if lockstep else origin, dt=w.dt)
-        if estimator is not None:
-            est_out[r.t] = estimator.step(t, w.dt, sample)
-        obs_out[r.t] = observer.step(t, w.dt, sample)
+        origin = float(js.stamp[0])
+        times = [time_of(s, origin=origin, dt=w.dt) for s in js.stamp.tolist()]
+    E: np.ndarray | None
+    if name == "megatorque":
+        E, O, labels = _replay_arm(cfg, w.dt, js, times, observer_params or {})
+    else:
+        E, O, labels = _replay_adapters(name, cfg, w.dt, w.joint_names, js, times)
+    stamps = js.stamp.tolist()
+    est_out: dict[float, np.ndarray] = dict(zip(stamps, E)) if E is not None else {}
+    obs_out: dict[float, np.ndarray] = dict(zip(stamps, O))
     replay_s = time.perf_counter() - t0
-    n = len(driver.samples)
-    stamps = np.array([s.stamp for s in driver.samples])
+    n = len(stamps)
     duration = float(stamps[-1] - stamps[0] + w.dt) if n else 0.0
 
     out: dict[str, Any] = {
@@ -160,7 +229,7 @@ def replay_offline(
         }
     truth = _arrays(rec.messages, GROUND_TRUTH)
     if truth is not None:
-        out["vs_truth"] = _truth_errors(name, truth, est_out, obs_out, driver, estimator, observer, w.dt)
+        out["vs_truth"] = _truth_errors(name, truth, est_out, obs_out, js, labels)
     total = time.perf_counter() - t_load
     out["complete_replay_s"] = total
     out["speed_x_realtime_including_io"] = duration / total if total > 0 else None
@@ -168,11 +237,12 @@ def replay_offline(
 
 
 def _truth_errors(
-    name: str, truth: Recorded, est: dict[float, np.ndarray], obs: dict[float, np.ndarray], driver: Any,
-    estimator: Any, observer: Any, dt: float,
+    name: str, truth: Recorded, est: dict[float, np.ndarray], obs: dict[float, np.ndarray], js: JointStates,
+    est_labels: tuple[str, ...],
 ) -> dict[str, Any]:
     lab = {k: i for i, k in enumerate(truth.labels)}
-    stamps = [s.stamp for s in driver.samples if s.stamp in truth.by_stamp]
+    keep = [i for i, s in enumerate(js.stamp.tolist()) if s in truth.by_stamp]
+    stamps = [float(js.stamp[i]) for i in keep]
     T = np.array([truth.by_stamp[s] for s in stamps])
     out: dict[str, Any] = {}
     if not stamps:
@@ -181,7 +251,7 @@ def _truth_errors(
     after = t >= 2.0 - 1e-9
     if name == "megatorque" and est:
         E = np.array([est[s] for s in stamps])
-        elab = {k: i for i, k in enumerate(estimator.labels)}
+        elab = {k: i for i, k in enumerate(est_labels)}
         if np.any(after):
             out["I_hat_rms_error"] = float(np.sqrt(np.mean((E[after, elab["I_hat"]] - T[after, lab["I"]]) ** 2)))
             out["d_hat_rms_error"] = float(np.sqrt(np.mean((E[after, elab["d_hat"]] - T[after, lab["d"]]) ** 2)))
@@ -189,7 +259,7 @@ def _truth_errors(
         O = np.array([obs[s] for s in stamps])
         skip = t >= 0.1
         qd = T[:, [lab["qd[0]"], lab["qd[1]"]]]
-        drive = np.array([s.velocity for s in driver.samples if s.stamp in truth.by_stamp])
+        drive = js.velocity[keep]
         out["velocity_rms_error_observer"] = np.sqrt(np.mean((O[skip, 2:4] - qd[skip]) ** 2, axis=0)).tolist()
         out["velocity_rms_error_drive"] = np.sqrt(np.mean((drive[skip] - qd[skip]) ** 2, axis=0)).tolist()
     if name == "flexible-link" and obs:

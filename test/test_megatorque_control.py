@@ -319,3 +319,113 @@ def test_error_dynamics_5_84_hold_on_the_arm_along_a_closed_loop_run() -> None:
         worst, scale = max(worst, abs(lhs - rhs)), max(scale, abs(rhs))
     assert scale > 50.0  # the disturbance is large (|d| ~ 50 N m) ...
     assert worst < 1e-10 * scale  # ... and the identity still holds to rounding
+
+
+def _noisy_base_inputs(rng: np.random.Generator, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Times on the 2-ms grid and a base position/velocity near q_d1 with noise (resets and retractions occur)."""
+    t = np.arange(n) * dt
+    q = 0.5 * np.sin(np.pi * t) + 0.05 * rng.normal(size=n)
+    v = 0.5 * np.pi * np.cos(np.pi * t) + 0.5 * rng.normal(size=n)
+    return t, q, v
+
+
+def test_estimator_run_equals_step_by_step_bit_for_bit(rng: np.random.Generator) -> None:
+    dt = 0.002
+    t, q, v = _noisy_base_inputs(rng, 400, dt)  # 0.8 s: 7 window resets (T = 0.1 s)
+    one = BaseLinkEstimator.from_config(CFG)
+    steps = [one.step(float(t[k]), dt, float(q[k]), float(v[k])) for k in range(t.size)]
+    batch = BaseLinkEstimator.from_config(CFG)
+    tr = batch.run(t, dt, q, v)
+    assert one.resets == batch.resets == 7 and batch.projection.retractions == one.projection.retractions > 0
+    np.testing.assert_array_equal(tr.t, t)
+    np.testing.assert_array_equal(tr.t0, [e.t0 for e in steps])
+    np.testing.assert_array_equal(tr.theta_hat, [e.theta_hat for e in steps])
+    np.testing.assert_array_equal(tr.theta_star, [e.theta_star for e in steps])
+    np.testing.assert_array_equal(tr.phi_star, [e.phi_star for e in steps])
+    np.testing.assert_array_equal(tr.reset, [e.reset for e in steps])
+    np.testing.assert_array_equal(batch.theta, one.theta)
+    # theta^*_hat = Lambda(t, t0) theta_hat (5.80), phi^*_hat = dLambda/dt theta_hat (5.81)
+    for k in (0, 57, 399):
+        np.testing.assert_allclose(tr.theta_star[k], batch.basis.Lambda(t[k], tr.t0[k]) @ tr.theta_hat[k], rtol=1e-14)
+        np.testing.assert_allclose(tr.phi_star[k], batch.basis.Lambda_dot(t[k], tr.t0[k]) @ tr.theta_hat[k])
+    # a second run continues where the first ended, as further step() calls would
+    t_more = t[-1] + dt * np.arange(1, 4)
+    more = batch.run(t_more, dt, q[:3], v[:3])
+    for k in range(3):
+        e = one.step(float(t_more[k]), dt, float(q[k]), float(v[k]))
+        np.testing.assert_array_equal(more.theta_hat[k], e.theta_hat)
+    assert batch.run([], dt, [], []).theta_hat.shape == (0, 6)
+
+
+def test_estimator_run_rejects_bad_input_before_any_change(rng: np.random.Generator) -> None:
+    dt = 0.002
+    t, q, v = _noisy_base_inputs(rng, 60, dt)
+    est = BaseLinkEstimator.from_config(CFG)
+    est.run(t[:30], dt, q[:30], v[:30])
+    before, resets = est.theta, est.resets
+    bad_q = q.copy()
+    bad_q[7] = np.nan
+    with pytest.raises(ValidationError, match="q1 holds non-finite"):
+        est.run(t, dt, bad_q, v)
+    with pytest.raises(ValidationError, match="qd1 must have length 60"):
+        est.run(t, dt, q, v[:-1])
+    with pytest.raises(ValidationError, match="dt must be > 0"):
+        est.run(t, 0.0, q, v)
+    back = np.concatenate([t[:40], t[40:] - 0.2])  # sample 40 lies two windows back
+    with pytest.raises(ValidationError, match=r"time must be non-decreasing: t\[40\]"):
+        est.run(back, dt, q, v)
+    with pytest.raises(ValidationError, match=r"t\[0\] = -1.0 is before window start 0.0"):
+        est.run(t - 1.0, dt, q, v)
+    np.testing.assert_array_equal(est.theta, before)
+    assert est.resets == resets
+    # within one window step() accepts a sample earlier than the last; so does run()
+    est2 = BaseLinkEstimator.from_config(CFG)
+    out = est2.run([0.010, 0.004], dt, [0.0, 0.0], [0.1, 0.1])
+    assert out.t0.tolist() == [0.0, 0.0]
+
+
+def test_velocity_observer_run_equals_step_by_step(rng: np.random.Generator) -> None:
+    from lipschitz_ctl.estimation.joint_velocity_observer import JointVelocityObserver
+
+    dt, n = 0.002, 300
+    t = np.arange(n) * dt
+    t[150:] += 2 * dt  # two missed samples: sample 150 covers three periods
+    periods = np.ones(n, dtype=int)
+    periods[150] = 3
+    q = np.column_stack([0.5 * np.sin(np.pi * t), 0.3 * np.cos(2 * t)]) + 1e-4 * rng.normal(size=(n, 2))
+    tau = np.column_stack([20.0 * np.sin(3 * t), np.full(n, 4.0)])
+    one = JointVelocityObserver.from_config(CFG)
+    rows = [one.step(float(t[k]), q[k], tau[k], periods=int(periods[k])) for k in range(n)]
+    batch = JointVelocityObserver.from_config(CFG)
+    out = batch.run(t, q, tau, periods)
+    np.testing.assert_array_equal(out, rows)
+    np.testing.assert_array_equal(batch.x, one.x)
+    # the first call only takes the positions; x0's velocities stay
+    np.testing.assert_array_equal(out[0], [q[0, 0], q[0, 1], *CFG["sim"]["x0"][2:]])
+    # kinematic predictor on constant-velocity motion: the estimate converges to that velocity (double
+    # error pole r = exp(-60 dt), k r^k ~ 1e-11 after 250 samples), also across the three-period gap
+    ramp = np.column_stack([0.3 * t, -0.2 * t])
+    kin = JointVelocityObserver.from_config(CFG, use_model=False).run(t, ramp, tau, periods)
+    np.testing.assert_allclose(kin[250:, 2:], np.tile([0.3, -0.2], (n - 250, 1)), atol=1e-9)
+    np.testing.assert_allclose(kin[250:, :2], ramp[250:], atol=1e-9)
+
+
+def test_velocity_observer_run_rejects_bad_input() -> None:
+    from lipschitz_ctl.estimation.joint_velocity_observer import JointVelocityObserver
+
+    obs = JointVelocityObserver.from_config(CFG)
+    t = np.array([0.0, 0.002, 0.004])
+    q = np.zeros((3, 2))
+    tau = np.zeros((3, 2))
+    with pytest.raises(ValidationError, match=r"tau_applied must have shape \(3, 2\)"):
+        obs.run(t, q, tau[:2], [1, 1, 1])
+    with pytest.raises(ValidationError, match="must be finite"):
+        obs.run(t, np.array([[0.0, 0.0], [np.inf, 0.0], [0.0, 0.0]]), tau, [1, 1, 1])
+    with pytest.raises(ValidationError, match=r"non-decreasing, got t\[2\]"):
+        obs.run(np.array([0.0, 0.004, 0.002]), q, tau, [1, 1, 1])
+    with pytest.raises(ValidationError, match=r"periods must be >= 1, got periods\[1\] = 0"):
+        obs.run(t, q, tau, [1, 0, 1])
+    np.testing.assert_array_equal(obs.x, CFG["sim"]["x0"])
+    assert obs.run(t, q, tau, [0, 1, 1]).shape == (3, 4)  # the first sample's count is not used
+    with pytest.raises(ValidationError, match=r"non-decreasing, got t\[0\]"):
+        obs.run(t, q, tau, [1, 1, 1])  # earlier than the last sample already fused

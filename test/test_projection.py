@@ -151,3 +151,20 @@ def test_retraction_impossible_when_fixed_coordinates_are_outside() -> None:
     th[0] = pr.rho[0] + 0.999 * pr.sigma[0]
     with pytest.raises(ValidationError, match="coordinates with zero weight give sum"):
         pr.retract(th, [0.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+
+
+def test_step_list_is_step_on_python_floats(rng: np.random.Generator) -> None:
+    pr = _proj()
+    ref = _proj()
+    gamma = [20.0, 20.0, 100.0, 1000.0, 5.0, 10.0]
+    for _ in range(200):
+        th = pr.rho + pr.sigma * rng.uniform(-0.98, 0.98, size=6) * rng.uniform(0.5, 1.0)
+        y = rng.normal(size=6) * pr.sigma
+        dt = float(rng.uniform(1e-3, 0.05))
+        out = pr.step_list(th.tolist(), gamma, y.tolist(), dt)
+        assert isinstance(out, list) and all(isinstance(v, float) for v in out)
+        np.testing.assert_array_equal(out, ref.step(th, np.array(gamma), y, dt))
+        # and it is the vector form theta + dt Gamma_1 Proj(theta, y) (5.93), retracted along Gamma_1
+        expected = _proj().retract(th + dt * np.array(gamma) * pr.project(th, y), gamma)
+        np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-12)
+    assert pr.retractions == ref.retractions > 0

@@ -96,3 +96,20 @@ def test_window_must_be_positive(bad: float) -> None:
 def test_orders_validated(orders: list, msg: str) -> None:
     with pytest.raises(ValidationError, match=msg):
         LocalPolynomialBasis(orders)
+
+
+@pytest.mark.parametrize("orders", [(1, 1, 0, 0), (6, 1), (0,), (3, 2, 5)])
+def test_B_is_the_block_diagonal_of_A_and_shift_is_cached(orders: tuple[int, ...], rng: np.random.Generator) -> None:
+    from scipy.linalg import block_diag
+
+    basis = LocalPolynomialBasis(orders)
+    for _ in range(50):
+        t0 = float(rng.uniform(-5.0, 5.0))
+        t1 = t0 + float(rng.uniform(0.0, 3.0))
+        expected = block_diag(*[shift_matrix(t1, t0, p) for p in orders])  # (5.46)
+        np.testing.assert_array_equal(basis.B(t1, t0), expected)
+    shared = basis.shift(0.1)
+    assert basis.shift(0.1) is shared and not shared.flags.writeable
+    mine = basis.B(1.1, 1.0)
+    mine[0, 0] = 7.0  # B returns a copy: the cache is untouched
+    np.testing.assert_array_equal(basis.B(1.1, 1.0), block_diag(*[shift_matrix(1.1, 1.0, p) for p in orders]))

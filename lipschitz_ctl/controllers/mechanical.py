@@ -62,6 +62,7 @@ __all__ = [
     "AdaptiveBaseController",
     "BaseLinkEstimate",
     "BaseLinkEstimator",
+    "BaseLinkTrace",
     "DesiredTrajectory",
     "ElbowTorqueSchedule",
     "IdealBaseController",
@@ -322,8 +323,8 @@ class BaseLinkEstimator:
         self._adapting = bool(np.any(g1 > 0))
         self._gamma1_list: list[float] = g1.tolist()
         self.trajectory = trajectory
-        self.theta = projection.check_initial(theta0).copy()
-        self._theta0 = self.theta.copy()
+        self._theta0 = projection.check_initial(theta0).copy()
+        self._th: list[float] = self._theta0.tolist()  # theta_hat as Python floats (see _step_trusted)
         self.resets = 0
 
     @classmethod
@@ -348,9 +349,18 @@ class BaseLinkEstimator:
             sign_smoothing=float(_key(ada, "adaptive", "sign_smoothing")),
         )
 
+    @property
+    def theta(self) -> FloatArray:
+        """theta_hat: the current coefficients [I0, I1, d0, d1, f_v, f_c] (a copy)."""
+        return np.array(self._th)
+
+    @theta.setter
+    def theta(self, value: Any) -> None:
+        self._th = as_vector("theta_hat", value, size=self.basis.n_coeffs).tolist()
+
     def reset_state(self) -> None:
         """Back to theta_hat(0) and the first window."""
-        self.theta = self._theta0.copy()
+        self._th = self._theta0.tolist()
         self.window.index = 0
         self.resets = 0
 
@@ -373,27 +383,78 @@ class BaseLinkEstimator:
         h = positive("dt", dt)
         if self.window.index_at(tt) < self.window.index:
             raise ValidationError(f"time must be non-decreasing: t = {tt} is before window start {self.window.t0}")
+        th, t0, tau, reset = self._step_trusted(tt, h, q, v)
+        i0, i1, d0, d1, fv, fc = th
+        # theta^*_hat = Lambda theta_hat (5.80), phi^*_hat = dLambda/dt theta_hat (5.81), orders (1, 1, 0, 0)
+        return BaseLinkEstimate(
+            t=tt,
+            t0=t0,
+            theta_hat=np.array(th),
+            theta_star=np.array([i0 + tau * i1, d0 + tau * d1, fv, fc]),
+            phi_star=np.array([i1, d1, 0.0, 0.0]),
+            reset=reset,
+        )
+
+    def run(self, t: Any, dt: float, q1: Any, qd1: Any) -> BaseLinkTrace:
+        """:meth:`step` over N samples at once: the estimates at ``t[k]`` from ``q1[k]``, ``qd1[k]``.
+
+        Equals N calls of :meth:`step` bit for bit; the inputs are validated once
+        here instead of at every sample (the replay of a recorded run uses this).
+
+        Raises
+        ------
+        ValidationError
+            Inputs not 1-D of equal length, non-finite, dt <= 0, or a sample in an
+            earlier window than the one before it (as :meth:`step` checks), all
+            before any state change.
+        """
+        h = positive("dt", dt)
+        tv = as_vector("t", t)
+        qv = as_vector("q1", q1, size=tv.size)
+        vv = as_vector("qd1", qd1, size=tv.size)
+        # step()'s check for every sample: no sample lies in an earlier window than the one before it
+        win = self.window
+        index = np.floor((tv - win.t_start) / win.T + 1e-9)  # ResettingWindow.index_at, elementwise
+        prev = np.concatenate([[float(win.index)], np.maximum.accumulate(index)[:-1]])
+        back = np.flatnonzero(index < prev)
+        if back.size:
+            k = int(back[0])
+            raise ValidationError(
+                f"time must be non-decreasing: t[{k}] = {tv[k]} is before window start "
+                f"{win.t_start + prev[k] * win.T}")
+        step = self._step_trusted
+        rows = [step(tk, h, qk, vk) for tk, qk, vk in zip(tv.tolist(), qv.tolist(), vv.tolist())]
+        n = len(rows)
+        theta = np.array([r[0] for r in rows], dtype=float).reshape(n, self.basis.n_coeffs)
+        t0 = np.array([r[1] for r in rows], dtype=float)
+        tau = np.array([r[2] for r in rows], dtype=float)
+        # theta^*_hat (5.80) and phi^*_hat (5.81): elementwise the same float operations as step()
+        theta_star = np.column_stack(
+            [theta[:, 0] + tau * theta[:, 1], theta[:, 2] + tau * theta[:, 3], theta[:, 4], theta[:, 5]])
+        phi_star = np.column_stack([theta[:, 1], theta[:, 3], np.zeros(n), np.zeros(n)])
+        reset = np.array([r[3] for r in rows], dtype=bool)
+        return BaseLinkTrace(tv.copy(), t0, theta, theta_star, phi_star, reset)
+
+    def _step_trusted(self, tt: float, h: float, q: float, v: float) -> tuple[list[float], float, float, bool]:
+        """The state update of :meth:`step` for validated inputs (finite floats, h > 0, t not decreasing).
+
+        Returns theta_hat at ``tt`` (a list the caller may keep), the window start
+        t0, tau = tt - t0 and whether the window was reset (5.96); theta_hat is
+        advanced to tt + h by (5.93). Python floats throughout: the vectors have
+        six entries, for which numpy's per-call overhead exceeds the arithmetic.
+        """
         reset = self.window.advance(tt)
         if reset is not None:
-            shifted = self.basis.B(reset[1], reset[0]) @ self.theta
+            old = np.array(self._th)
+            shifted = self.basis.shift(float(reset[1] - reset[0])) @ old  # B(t_r, t0) (5.96)
             # pull back onto {P <= 1} only along coordinates that adapt or that the reset moved
             w = [g if g > 0.0 else (1.0 if a != b else 0.0)
-                 for g, a, b in zip(self._gamma1_list, shifted.tolist(), self.theta.tolist())]
-            self.theta = self.projection.retract(shifted, w)
+                 for g, a, b in zip(self._gamma1_list, shifted.tolist(), self._th)]
+            self._th = self.projection.retract(shifted, w).tolist()
             self.resets += 1
         t0 = self.window.t0
         tau = tt - t0
-        th = self.theta
-        i0, i1, d0, d1, fv, fc = th.tolist()
-        # theta^*_hat = Lambda theta_hat (5.80), phi^*_hat = dLambda/dt theta_hat (5.81), orders (1, 1, 0, 0)
-        est = BaseLinkEstimate(
-            t=tt,
-            t0=t0,
-            theta_hat=th.copy(),
-            theta_star=np.array([i0 + tau * i1, d0 + tau * d1, fv, fc]),
-            phi_star=np.array([i1, d1, 0.0, 0.0]),
-            reset=reset is not None,
-        )
+        th = self._th
         if self._adapting:
             # e_v, qr_dot, qr_ddot (Sec. 5.2.2) and -Y^T e_v with Y in closed form (base_link_regressor)
             qd, qd_dot, qd_ddot = self.trajectory(tt)
@@ -411,8 +472,32 @@ class BaseLinkEstimator:
                 -e_v * v,
                 -e_v * math.tanh(v / self.sign_smoothing),
             ]
-            self.theta = self.projection.step(th, self._gamma1_list, y, h)  # (5.93)
-        return est
+            self._th = self.projection.step_list(th, self._gamma1_list, y, h)  # (5.93)
+        return th, t0, tau, reset is not None
+
+
+@dataclass(frozen=True)
+class BaseLinkTrace:
+    """What :meth:`BaseLinkEstimator.run` returns: the :class:`BaseLinkEstimate` fields of N samples.
+
+    Attributes
+    ----------
+    t, t0 : ndarray(N)
+        Sample times and window starts.
+    theta_hat : ndarray(N, 6)
+        Coefficients [I0, I1, d0, d1, f_v, f_c].
+    theta_star, phi_star : ndarray(N, 4)
+        theta^*_hat(t) (5.80) and phi^*_hat(t) (5.81).
+    reset : ndarray(N) of bool
+        Whether the window was reset (5.96) at that sample.
+    """
+
+    t: FloatArray
+    t0: FloatArray
+    theta_hat: FloatArray
+    theta_star: FloatArray
+    phi_star: FloatArray
+    reset: NDArray[np.bool_]
 
 
 # ----------------------------------------------------------------------------

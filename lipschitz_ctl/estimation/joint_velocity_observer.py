@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ValidationError
+from ..models.megatorque import arm_accel
 from ..validation import as_vector, positive
 
 FloatArray = NDArray[np.float64]
@@ -83,9 +84,19 @@ class JointVelocityObserver:
         self.dt = positive("dt", dt)
         self.alpha, self.beta = alpha_beta_gains(bandwidth, dt)
         self.bandwidth = float(bandwidth)
-        self.x = as_vector("x0", x0, size=4).copy()
+        self.x = as_vector("x0", x0, size=4)
         self._started = False
         self._t_last: float | None = None
+
+    @property
+    def x(self) -> FloatArray:
+        """The current estimate [q̂1, q̂2, q̇̂1, q̇̂2] (a copy; kept as Python floats inside)."""
+        return np.array(self._x)
+
+    @x.setter
+    def x(self, value: Any) -> None:
+        q1, q2, v1, v2 = as_vector("x", value, size=4).tolist()
+        self._x: tuple[float, float, float, float] = (q1, q2, v1, v2)
 
     @classmethod
     def from_config(
@@ -105,14 +116,16 @@ class JointVelocityObserver:
         the observer node and in the bag replay, where numpy's per-call
         overhead on 4-vectors would cost several times the arithmetic.
         """
+        return np.array(self._predict(self._x, float(tau[0]), float(tau[1])))
+
+    def _predict(self, x: tuple[float, float, float, float], t1: float, t2: float
+                 ) -> tuple[float, float, float, float]:
+        """:meth:`predict` from the state ``x`` with the torques ``t1``, ``t2`` (Python floats in and out)."""
         h = self.dt
-        q1, q2, v1, v2 = (float(v) for v in self.x)
+        q1, q2, v1, v2 = x
         p = self.params
         if p is None:
-            return np.array([q1 + h * v1, q2 + h * v2, v1, v2])
-        from ..models.megatorque import arm_accel
-
-        t1, t2 = float(tau[0]), float(tau[1])
+            return q1 + h * v1, q2 + h * v2, v1, v2
         p1, p2, p3, fv1, fc1, fv2, fc2, vs = p.p1, p.p2, p.p3, p.fv1, p.fc1, p.fv2, p.fc2, p.sign_smoothing
         tanh = math.tanh
 
@@ -129,12 +142,12 @@ class JointVelocityObserver:
         a4, b4 = acc(q2 + h * w2_3, v1 + h * a3, v2 + h * b3)
         w1_4, w2_4 = v1 + h * a3, v2 + h * b3
         c = h / 6.0
-        return np.array([
+        return (
             q1 + c * (v1 + 2.0 * w1_2 + 2.0 * w1_3 + w1_4),
             q2 + c * (v2 + 2.0 * w2_2 + 2.0 * w2_3 + w2_4),
             v1 + c * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
             v2 + c * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
-        ])
+        )
 
     def step(self, t: float, q_measured: Any, tau_applied: Any, *, periods: int = 1) -> FloatArray:
         """Fuse the resolver reading at ``t``; return [q̂1, q̂2, q̇̂1, q̇̂2].
@@ -153,21 +166,62 @@ class JointVelocityObserver:
         tau = _pair("tau_applied", tau_applied)
         if not math.isfinite(t) or (self._t_last is not None and t < self._t_last):
             raise ValidationError(f"time must be finite and non-decreasing, got t = {t} after {self._t_last}")
+        if self._started and int(periods) < 1:
+            raise ValidationError(f"periods must be >= 1, got {periods}")
+        return np.array(self._step_trusted(t, q[0], q[1], tau[0], tau[1], int(periods)))
+
+    def run(self, t: Any, q_measured: Any, tau_applied: Any, periods: Any) -> FloatArray:
+        """:meth:`step` over N samples at once; row k of the result is ``step(t[k], q[k], tau[k], periods=periods[k])``.
+
+        Bit for bit the same as the N calls; the inputs are validated once here
+        (the replay of a recorded run uses this).
+
+        Raises
+        ------
+        ValidationError
+            Shapes other than (N,), (N, 2), (N, 2), (N,); non-finite input; t
+            decreasing (also against the last call); a period count < 1 after
+            the first sample. Nothing changes then.
+        """
+        tv = as_vector("t", t)
+        n = tv.size
+        q = np.asarray(q_measured, dtype=float)
+        tau = np.asarray(tau_applied, dtype=float)
+        per = np.asarray(periods)
+        for name, arr, shape in (("q_measured", q, (n, 2)), ("tau_applied", tau, (n, 2)), ("periods", per, (n,))):
+            if arr.shape != shape:
+                raise ValidationError(f"{name} must have shape {shape}, got {arr.shape}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(tau))):
+            raise ValidationError("q_measured and tau_applied must be finite (NaN or Inf found)")
+        back = np.flatnonzero(np.diff(tv) < 0)
+        if back.size or (n and self._t_last is not None and tv[0] < self._t_last):
+            k = int(back[0]) + 1 if back.size else 0
+            raise ValidationError(f"time must be finite and non-decreasing, got t[{k}] = {tv[k]}")
+        per_i = per.astype(int)
+        first = 0 if self._started else 1
+        if np.any(per_i[first:] < 1):
+            k = first + int(np.flatnonzero(per_i[first:] < 1)[0])
+            raise ValidationError(f"periods must be >= 1, got periods[{k}] = {per[k]}")
+        step = self._step_trusted
+        rows = [step(tk, a, b, c, d, m) for tk, (a, b), (c, d), m
+                in zip(tv.tolist(), q.tolist(), tau.tolist(), per_i.tolist())]
+        return np.array(rows, dtype=float).reshape(n, 4)
+
+    def _step_trusted(self, t: float, q1: float, q2: float, tau1: float, tau2: float, periods: int
+                      ) -> tuple[float, float, float, float]:
+        """The update of :meth:`step` for validated floats (``periods`` >= 1 once started)."""
         self._t_last = t
         if not self._started:
-            self.x[0], self.x[1] = q
+            x = self._x
+            self._x = (q1, q2, x[2], x[3])
             self._started = True
-            return self.x.copy()
-        if int(periods) < 1:
-            raise ValidationError(f"periods must be >= 1, got {periods}")
-        for _ in range(int(periods) - 1):
-            self.x = self.predict(tau)
-        xp = self.predict(tau)
-        e1, e2 = q[0] - xp[0], q[1] - xp[1]
+            return self._x
+        x = self._x
+        for _ in range(periods - 1):
+            x = self._predict(x, tau1, tau2)
+        p1, p2, w1, w2 = self._predict(x, tau1, tau2)
+        e1, e2 = q1 - p1, q2 - p2
         g = self.beta / self.dt
-        xp[0] += self.alpha * e1
-        xp[1] += self.alpha * e2
-        xp[2] += g * e1
-        xp[3] += g * e2
-        self.x = xp
-        return xp.copy()
+        a = self.alpha
+        self._x = (p1 + a * e1, p2 + a * e2, w1 + g * e1, w2 + g * e2)
+        return self._x

@@ -18,7 +18,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import block_diag
 from scipy.special import comb
 
 from ..errors import ValidationError
@@ -27,6 +26,7 @@ from ..validation import finite_scalar, positive
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "SHIFT_CACHE_SIZE",
     "LocalPolynomialBasis",
     "ResettingWindow",
     "basis_vector",
@@ -83,6 +83,10 @@ def shift_matrix(t_r: float, t0: float, p: int) -> FloatArray:
     return np.asarray(comb(I, J) * powers, dtype=float)
 
 
+#: Number of window shifts whose B matrix :meth:`LocalPolynomialBasis.shift` keeps.
+SHIFT_CACHE_SIZE = 64
+
+
 class LocalPolynomialBasis:
     """The matrices Lambda (5.44), its time derivative, A (5.42) and B (5.46) for given orders.
 
@@ -102,6 +106,15 @@ class LocalPolynomialBasis:
         self._row = np.concatenate([np.full(s, i) for i, s in enumerate(self.sizes)])
         self._pow = np.concatenate([np.arange(s, dtype=float) for s in self.sizes])
         self._pow_m1 = np.maximum(self._pow - 1.0, 0.0)
+        # Per-order tables of shift_matrix, so B (applied at every window reset) needs no scipy call:
+        # (offset, binomials C(i, j), exponents max(i - j, 0), mask i >= j) per parameter.
+        self._shift_tables: list[tuple[int, FloatArray, FloatArray, NDArray[np.bool_]]] = []
+        for off, p in zip(self.offsets, self.orders):
+            i = np.arange(p + 1)
+            J, I = np.meshgrid(i, i, indexing="ij")
+            binom = np.asarray(comb(I, J), dtype=float)
+            self._shift_tables.append((off, binom, np.maximum(I - J, 0).astype(float), I >= J))
+        self._shift_cache: dict[float, FloatArray] = {}
 
     def powers(self, tau: float) -> FloatArray:
         """The flat vector of (t - t0)^k for every coefficient, tau = t - t0."""
@@ -133,8 +146,34 @@ class LocalPolynomialBasis:
         return phi[self._row] * self.powers(t - t0)
 
     def B(self, t_next: float, t_prev: float) -> FloatArray:
-        """B(t_{r,i+1}, t_{r,i}) of (5.46): block diagonal of A(t_{r,i+1}, t_{r,i}) per parameter."""
-        return np.asarray(block_diag(*[shift_matrix(t_next, t_prev, p) for p in self.orders]), dtype=float)
+        """B(t_{r,i+1}, t_{r,i}) of (5.46): block diagonal of A(t_{r,i+1}, t_{r,i}) (5.42) per parameter.
+
+        Equals ``block_diag(*[shift_matrix(t_next, t_prev, p) for p in orders])`` entry for
+        entry (same binomials and powers, tables built once in the constructor).
+        """
+        return self.shift(float(t_next - t_prev)).copy()
+
+    def shift(self, tau: float) -> FloatArray:
+        """B for a window shift of ``tau`` = t_{r,i+1} - t_{r,i} (read-only, cached).
+
+        Window starts t_start + i T give only a handful of distinct differences in
+        floating point (9 over 300 windows of 0.1 s), so the matrices are kept by
+        ``tau`` (at most :data:`SHIFT_CACHE_SIZE`) and every reset after the first
+        few costs a dictionary look-up.
+        """
+        hit = self._shift_cache.get(tau)
+        if hit is not None:
+            return hit
+        out = np.zeros((self.n_coeffs, self.n_coeffs))
+        with np.errstate(invalid="ignore"):
+            for off, binom, expo, upper in self._shift_tables:
+                k = binom.shape[0]
+                out[off : off + k, off : off + k] = binom * np.where(upper, np.power(tau, expo), 0.0)
+        out.flags.writeable = False
+        if len(self._shift_cache) >= SHIFT_CACHE_SIZE:
+            self._shift_cache.clear()
+        self._shift_cache[tau] = out
+        return out
 
 
 class ResettingWindow:

@@ -84,6 +84,11 @@ class SmoothProjection:
         self.retractions = 0
         self._rho_l: list[float] = r.tolist()
         self._sig_l: list[float] = s.tolist()
+        # constants of the per-tick path (step_list), computed as the expressions they replace
+        self._q_minus_1 = qv - 1.0
+        self._two_over_eps = 2.0 / ev
+        self._two_q_over_eps = (2.0 / ev) * qv
+        self._target = 1.0 - 0.5 * ev
 
     @classmethod
     def from_bounds(cls, lower: Sequence[float], upper: Sequence[float], *, q: float = 8.0, eps: float = 0.1
@@ -197,12 +202,17 @@ class SmoothProjection:
         return theta if out is None else np.array(out)
 
     def _retract(self, th: list[float], w: list[float]) -> list[float] | None:
-        rho, sig, q, n = self._rho_l, self._sig_l, self.q, self.n
-        target = 1.0 - 0.5 * self.eps
-        z = [(th[i] - rho[i]) / sig[i] for i in range(n)]
-        s = sum(abs(v) ** q for v in z)
-        if s <= target:
+        z = [(a - r) / sg for a, r, sg in zip(th, self._rho_l, self._sig_l)]
+        q = self.q
+        s = sum([abs(v) ** q for v in z])
+        if s <= self._target:
             return None
+        return self._retract_outside(z, s, w)
+
+    def _retract_outside(self, z: list[float], s: float, w: list[float]) -> list[float]:
+        """The Newton / scaling correction of :meth:`retract` for z = (theta - rho)/sigma with S(z) = s > 1 - eps/2."""
+        rho, sig, q, n = self._rho_l, self._sig_l, self.q, self.n
+        target = self._target
         self.retractions += 1
         # direction in z coordinates: dz_i = w_i (dS/dtheta_i) / sigma_i, dS/dtheta_i = q sgn(z_i)|z_i|^(q-1)/sigma_i
         dz = [w[i] * q * math.copysign(abs(z[i]) ** (q - 1.0), z[i]) / (sig[i] * sig[i]) for i in range(n)]
@@ -233,27 +243,41 @@ class SmoothProjection:
         """One explicit-Euler step of theta_dot = Gamma_1 Proj(theta, y) (5.93), then :meth:`retract` with W = Gamma_1.
 
         ``gamma`` holds the diagonal of Gamma_1. Same arithmetic as :meth:`project`
-        and :meth:`retract`, written with Python floats: for the handful of
-        parameters of a controller this is several times faster than numpy's
-        per-call overhead, and it runs at every control tick (the tests check
-        it against the vector form).
+        and :meth:`retract`, written with Python floats (:meth:`step_list`): for the
+        handful of parameters of a controller this is several times faster than
+        numpy's per-call overhead, and it runs at every control tick (the tests
+        check it against the vector form).
         """
-        rho, sig, q, eps = self._rho_l, self._sig_l, self.q, self.eps
-        th = theta.tolist()
+        th = theta.tolist() if isinstance(theta, np.ndarray) else [float(v) for v in theta]
         yl = y.tolist() if isinstance(y, np.ndarray) else list(y)
         gl = gamma.tolist() if isinstance(gamma, np.ndarray) else list(gamma)
-        n = self.n
-        z = [(th[i] - rho[i]) / sig[i] for i in range(n)]
-        azq1 = [abs(v) ** (q - 1.0) for v in z]
-        s = sum(azq1[i] * abs(z[i]) for i in range(n))
-        pv = (2.0 / eps) * (s - 1.0 + eps)
+        return np.array(self.step_list(th, gl, yl, dt))
+
+    def step_list(self, th: list[float], gamma: list[float], y: list[float], dt: float) -> list[float]:
+        """:meth:`step` on lists of Python floats (n entries each), returning a new list.
+
+        The allocation-free core for trusted callers (the estimators' per-tick
+        path), which pass lists they built themselves: no conversion and no
+        checks here. P (5.91), its gradient (5.92) and the retraction test share
+        one pass over the coordinates each.
+        """
+        rho, sig, qm1 = self._rho_l, self._sig_l, self._q_minus_1
+        z = [(a - r) / sg for a, r, sg in zip(th, rho, sig)]
+        azq1 = [abs(v) ** qm1 for v in z]
+        s = sum([a * abs(v) for a, v in zip(azq1, z)])
+        pv = self._two_over_eps * (s - 1.0 + self.eps)
         if pv >= 0.0:
-            c = (2.0 / eps) * q
-            g = [c * math.copysign(azq1[i], z[i]) / sig[i] for i in range(n)]
-            gy = sum(g[i] * yl[i] for i in range(n))
+            c = self._two_q_over_eps
+            g = [c * math.copysign(a, v) / sg for a, v, sg in zip(azq1, z, sig)]
+            gy = sum([a * b for a, b in zip(g, y)])
             if gy > 0.0:
-                k = pv * gy / sum(v * v for v in g)
-                yl = [yl[i] - k * g[i] for i in range(n)]
-        new = [th[i] + dt * gl[i] * yl[i] for i in range(n)]
-        out = self._retract(new, gl)
-        return np.array(new if out is None else out)
+                k = pv * gy / sum([v * v for v in g])
+                y = [b - k * a for a, b in zip(g, y)]
+        new = [a + dt * gi * b for a, gi, b in zip(th, gamma, y)]
+        # retract (5.92) discrete-time correction, only when the step left {P <= 1}
+        q = self.q
+        zn = [(a - r) / sg for a, r, sg in zip(new, rho, sig)]
+        sn = sum([abs(v) ** q for v in zn])
+        if sn <= self._target:
+            return new
+        return self._retract_outside(zn, sn, gamma)
