@@ -95,8 +95,9 @@ def cmd_list(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(rows)
         return 0
-    from rich.console import Console
     from rich.table import Table
+
+    from .reporting import wide_console
 
     table = Table(title="lipschitz_ctl scenarios")
     for col in ("name", "thesis", "summary", "design", "simulate", "run (ROS)"):
@@ -104,7 +105,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     for r in rows:
         flags = ["yes" if r[k] else "-" for k in ("design", "simulate", "run")]
         table.add_row(str(r["name"]), str(r["section"]), str(r["summary"]), *flags)
-    Console().print(table)
+    wide_console().print(table)
     return 0
 
 
