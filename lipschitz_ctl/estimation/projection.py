@@ -41,6 +41,11 @@ FloatArray = NDArray[np.float64]
 
 __all__ = ["SmoothProjection"]
 
+#: Relative margin of :meth:`SmoothProjection.step_list`'s bound n max|z_i|^q on sum |z_i|^q. The computed sum
+#: of n rounded powers exceeds the exact one by at most ~(n + 2) units in the last place (1e-16 relative each),
+#: so a bound this far below a threshold decides the comparison exactly as the full sum would.
+_SAFE = 1e-9
+
 
 class SmoothProjection:
     """The smooth projection Proj(theta, y) of (5.92) for the box (5.90).
@@ -89,6 +94,10 @@ class SmoothProjection:
         self._two_over_eps = 2.0 / ev
         self._two_q_over_eps = (2.0 / ev) * qv
         self._target = 1.0 - 0.5 * ev
+        # step_list's shortcuts: n max|z|^q below these implies the computed sum is below 1 - eps (P < 0)
+        # and 1 - eps/2 (P <= 1) - the relative margin _SAFE covers the rounding of the 2n + 1 operations
+        self._inner_bound = (1.0 - ev) * (1.0 - _SAFE)
+        self._target_bound = self._target * (1.0 - _SAFE)
 
     @classmethod
     def from_bounds(cls, lower: Sequence[float], upper: Sequence[float], *, q: float = 8.0, eps: float = 0.1
@@ -261,22 +270,26 @@ class SmoothProjection:
         checks here. P (5.91), its gradient (5.92) and the retraction test share
         one pass over the coordinates each.
         """
-        rho, sig, qm1 = self._rho_l, self._sig_l, self._q_minus_1
+        rho, sig, q, qm1 = self._rho_l, self._sig_l, self.q, self._q_minus_1
         z = [(a - r) / sg for a, r, sg in zip(th, rho, sig)]
-        azq1 = [abs(v) ** qm1 for v in z]
-        s = sum([a * abs(v) for a, v in zip(azq1, z)])
-        pv = self._two_over_eps * (s - 1.0 + self.eps)
-        if pv >= 0.0:
-            c = self._two_q_over_eps
-            g = [c * math.copysign(a, v) / sg for a, v, sg in zip(azq1, z, sig)]
-            gy = sum([a * b for a, b in zip(g, y)])
-            if gy > 0.0:
-                k = pv * gy / sum([v * v for v in g])
-                y = [b - k * a for a, b in zip(g, y)]
+        # sum |z_i|^q <= n max |z_i|^q: where that bound already puts theta inside {P < 0} (the usual case,
+        # well inside the box) the exact sum, which only decides this, is skipped (same decision, see _SAFE)
+        if self.n * max(map(abs, z), default=0.0) ** q >= self._inner_bound:
+            azq1 = [abs(v) ** qm1 for v in z]
+            s = sum([a * abs(v) for a, v in zip(azq1, z)])
+            pv = self._two_over_eps * (s - 1.0 + self.eps)
+            if pv >= 0.0:
+                c = self._two_q_over_eps
+                g = [c * math.copysign(a, v) / sg for a, v, sg in zip(azq1, z, sig)]
+                gy = sum([a * b for a, b in zip(g, y)])
+                if gy > 0.0:
+                    k = pv * gy / sum([v * v for v in g])
+                    y = [b - k * a for a, b in zip(g, y)]
         new = [a + dt * gi * b for a, gi, b in zip(th, gamma, y)]
-        # retract (5.92) discrete-time correction, only when the step left {P <= 1}
-        q = self.q
+        # retract (5.92) discrete-time correction, only when the step left {P <= 1} (same bound first)
         zn = [(a - r) / sg for a, r, sg in zip(new, rho, sig)]
+        if self.n * max(map(abs, zn), default=0.0) ** q < self._target_bound:
+            return new
         sn = sum([abs(v) ** q for v in zn])
         if sn <= self._target:
             return new
