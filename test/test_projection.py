@@ -168,3 +168,35 @@ def test_step_list_is_step_on_python_floats(rng: np.random.Generator) -> None:
         expected = _proj().retract(th + dt * np.array(gamma) * pr.project(th, y), gamma)
         np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-12)
     assert pr.retractions == ref.retractions > 0
+
+
+@pytest.mark.parametrize("q, eps", [(8.0, 0.1), (2.0, 0.5), (20.0, 0.01), (3.5, 0.9)])
+def test_step_list_shortcut_boxes_lie_inside_the_sets_they_stand_for(q: float, eps: float,
+                                                                    rng: np.random.Generator) -> None:
+    # step_list skips the exact sum when theta (resp. the updated theta) lies in these boxes; that must
+    # imply P < 0 (resp. P <= 1) for the sum as computed, at the corners (sum = n c^q, the worst case) too
+    pr = _proj(q, eps)
+    for (lo, hi), limit, strict in ((pr._inner_box, 1.0 - eps, True), (pr._target_box, 1.0 - eps / 2, False)):
+        lo_a, hi_a = np.array(lo), np.array(hi)
+        corners = [np.where(rng.random(6) < 0.5, lo_a, hi_a) for _ in range(64)]
+        inside = [lo_a + (hi_a - lo_a) * rng.random(6) for _ in range(64)]
+        for th in corners + inside:
+            s = sum([abs((a - r) / sg) ** q for a, r, sg in zip(th.tolist(), pr._rho_l, pr._sig_l)])
+            assert (s - 1.0 + eps < 0.0) if strict else (s <= limit)
+            assert pr.value(th) < (0.0 if strict else 1.0)
+        # and the boxes are not needlessly small: n c^q is within the margins (1e-6 on c, 1e-9) of the bound
+        z = (hi_a - pr.rho) / pr.sigma
+        assert 6 * z[0] ** q == pytest.approx(limit, rel=2e-6 * q)
+
+
+def test_step_list_near_the_shortcut_boxes_equals_the_vector_form(rng: np.random.Generator) -> None:
+    pr = _proj()
+    gamma = [20.0, 20.0, 100.0, 1000.0, 5.0, 10.0]
+    lo, hi = np.array(pr._inner_box[0]), np.array(pr._inner_box[1])
+    for _ in range(300):  # points just inside and just outside the inner box, in one coordinate
+        th = pr.rho + 0.5 * (hi - pr.rho) * rng.uniform(-1, 1, size=6)
+        i = int(rng.integers(6))
+        th[i] = (hi[i] if rng.random() < 0.5 else lo[i]) + rng.normal() * 1e-9 * pr.sigma[i]
+        y = (rng.normal(size=6) * pr.sigma).tolist()
+        expected = pr.retract(th + 0.002 * np.array(gamma) * pr.project(th, np.array(y)), gamma)
+        np.testing.assert_allclose(pr.step_list(th.tolist(), gamma, y, 0.002), expected, rtol=1e-13, atol=1e-13)

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from operator import le
 from typing import Any
 
 import numpy as np
@@ -41,9 +42,9 @@ FloatArray = NDArray[np.float64]
 
 __all__ = ["SmoothProjection"]
 
-#: Relative margin of :meth:`SmoothProjection.step_list`'s bound n max|z_i|^q on sum |z_i|^q. The computed sum
-#: of n rounded powers exceeds the exact one by at most ~(n + 2) units in the last place (1e-16 relative each),
-#: so a bound this far below a threshold decides the comparison exactly as the full sum would.
+#: Relative margin of :meth:`SmoothProjection.step_list`'s shortcut bound on sum |z_i|^q. The computed sum of n
+#: rounded powers exceeds the exact one by at most ~(n + 2) units in the last place (1e-16 relative each), so a
+#: bound this far below a threshold decides the comparison exactly as the full sum would.
 _SAFE = 1e-9
 
 
@@ -94,10 +95,23 @@ class SmoothProjection:
         self._two_over_eps = 2.0 / ev
         self._two_q_over_eps = (2.0 / ev) * qv
         self._target = 1.0 - 0.5 * ev
-        # step_list's shortcuts: n max|z|^q below these implies the computed sum is below 1 - eps (P < 0)
-        # and 1 - eps/2 (P <= 1) - the relative margin _SAFE covers the rounding of the 2n + 1 operations
-        self._inner_bound = (1.0 - ev) * (1.0 - _SAFE)
-        self._target_bound = self._target * (1.0 - _SAFE)
+        # step_list's shortcuts: boxes |theta_i - rho_i| <= c sigma_i with n c^q safely below 1 - eps (P < 0)
+        # and 1 - eps/2 (P <= 1), since sum |z_i|^q <= n max |z_i|^q
+        self._inner_box = self._shortcut_box((1.0 - ev) * (1.0 - _SAFE))
+        self._target_box = self._shortcut_box(self._target * (1.0 - _SAFE))
+
+    def _shortcut_box(self, bound: float) -> tuple[list[float], list[float]]:
+        """Lower and upper corners of the box where the computed sum |z_i|^q of (5.91) is surely below ``bound``.
+
+        Half-widths c sigma_i with c = (bound / n)^(1/q) (1 - 1e-6): then sum |z_i|^q <= n c^q, and the margins
+        (1e-6 on c, :data:`_SAFE` on the bound) exceed the rounding of the corners and of the sum by orders of
+        magnitude. Coordinates with |rho_i| > 1e6 sigma_i (where rounding the corner could cost more) get an
+        empty interval, so the shortcut never applies and the exact sum decides.
+        """
+        c = (bound / max(self.n, 1)) ** (1.0 / self.q) * (1.0 - 1e-6)
+        lo = [r - c * s if abs(r) <= 1e6 * s else math.inf for r, s in zip(self._rho_l, self._sig_l)]
+        hi = [r + c * s if abs(r) <= 1e6 * s else -math.inf for r, s in zip(self._rho_l, self._sig_l)]
+        return lo, hi
 
     @classmethod
     def from_bounds(cls, lower: Sequence[float], upper: Sequence[float], *, q: float = 8.0, eps: float = 0.1
@@ -271,10 +285,11 @@ class SmoothProjection:
         one pass over the coordinates each.
         """
         rho, sig, q, qm1 = self._rho_l, self._sig_l, self.q, self._q_minus_1
-        z = [(a - r) / sg for a, r, sg in zip(th, rho, sig)]
-        # sum |z_i|^q <= n max |z_i|^q: where that bound already puts theta inside {P < 0} (the usual case,
-        # well inside the box) the exact sum, which only decides this, is skipped (same decision, see _SAFE)
-        if self.n * max(map(abs, z), default=0.0) ** q >= self._inner_bound:
+        # theta in the inner box (see _inner_box) gives P < 0 - the exact sum only decides that - so the
+        # usual tick, well inside, skips it; outside the inner box the full computation runs as written
+        lo, hi = self._inner_box
+        if not (all(map(le, lo, th)) and all(map(le, th, hi))):
+            z = [(a - r) / sg for a, r, sg in zip(th, rho, sig)]
             azq1 = [abs(v) ** qm1 for v in z]
             s = sum([a * abs(v) for a, v in zip(azq1, z)])
             pv = self._two_over_eps * (s - 1.0 + self.eps)
@@ -286,10 +301,11 @@ class SmoothProjection:
                     k = pv * gy / sum([v * v for v in g])
                     y = [b - k * a for a, b in zip(g, y)]
         new = [a + dt * gi * b for a, gi, b in zip(th, gamma, y)]
-        # retract (5.92) discrete-time correction, only when the step left {P <= 1} (same bound first)
-        zn = [(a - r) / sg for a, r, sg in zip(new, rho, sig)]
-        if self.n * max(map(abs, zn), default=0.0) ** q < self._target_bound:
+        # retract (5.92) discrete-time correction, only when the step left {P <= 1} (same shortcut first)
+        lo, hi = self._target_box
+        if all(map(le, lo, new)) and all(map(le, new, hi)):
             return new
+        zn = [(a - r) / sg for a, r, sg in zip(new, rho, sig)]
         sn = sum([abs(v) ** q for v in zn])
         if sn <= self._target:
             return new
