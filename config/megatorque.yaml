@@ -58,3 +58,22 @@ ideal:
   Fc1: 8.0                    # thesis
   Fc2: 2.0                    # thesis
   eps: 0.05                   # thesis
+# Identification mode of the estimator node (node parameter method: ls | gradient): the filtered
+# linear parametric model z = theta^*(t)^T phi of the base link (Sec. 5.1.1, H = lambda^2/(s+lambda)^2)
+# with modified LS (5.50)-(5.53) or modified gradient (5.69) on the coefficients [I0, I1, d0, d1, fv, fc]
+# (lipschitz_ctl/estimation/base_link_identification.py). All values are ours (nothing printed).
+# Within T = 0.1 s windows the regressors of I, fv, fc are nearly a constant + a line, like d's, so
+# I, fv, fc cannot be separated from a d(t) that changes at ~20 rad/s: the scales keep them slow
+# (P(t0) = rho0 diag(kappa^2)) and let d' track; on a constant-parameter plant use e.g.
+# filter_pole 50, scales [0.2, 1, 1, 1] (see test/test_base_link_identification.py).
+identification:
+  algorithm: gradient         # for BaseLinkIdentifier.from_config without an explicit algorithm
+  filter_pole: 200.0          # lambda, rad/s: lag 2/lambda = 10 ms (compensated), quantization noise ~ lambda^2
+  window: 0.1                 # T, s (as Sec. 5.2.3)
+  rho0: 500.0                 # LS: P reset level (explicit Euler needs dt rho0 < 2)
+  rho1: 1.0e-4                # LS: covariance reset threshold (5.52)
+  gamma: 300.0                # gradient: Gamma (scaled coordinates), dt gamma < 2
+  theta0: [3.4, 0.0, 0.0, 0.0, 0.0, 0.0]  # [I0, I1, d0, d1, fv, fc], as the adaptive estimator
+  reset_covariance_at_window: true        # LS: P = rho0 I at each window start (5.51b)
+  lag_compensation: true      # report theta^*_hat at t + 2/lambda
+  scales: [0.01, 30.0, 0.01, 0.01]        # kappa of [I, d', fv, fc]

@@ -27,6 +27,7 @@ observer:
 estimator:
   ros__parameters:
     stale_after_s: 0.1          # real time: drop joint states older than this [s]
+    method: adaptive            # adaptive (5.93) + (5.96) | ls (5.50)-(5.53) | gradient (5.69): identification
 controller:
   ros__parameters:
     law: adaptive               # adaptive (5.79) + (5.97) | ideal (5.107) + (5.109)

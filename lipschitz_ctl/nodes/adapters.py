@@ -162,11 +162,46 @@ class ArmEstimator:
         return pack_arm_estimate(est)
 
 
-def make_estimator(scenario: str, cfg: Mapping[str, Any]) -> Estimator | None:
-    """The scenario's parameter estimator, or None (the flexible link has none)."""
+@dataclass
+class ArmIdentifier:
+    """Identification mode: modified LS (5.50)-(5.53) or gradient (5.69) on the filtered base-link model.
+
+    Sample k carries q1(t_k), the drive velocity and the torque applied over [t_{k-1}, t_k]: exactly
+    what :meth:`BaseLinkIdentifier.step` takes. Published in the layout of :data:`ARM_ESTIMATE_LABELS`.
+    """
+
+    inner: Any
+    labels: tuple[str, ...] = ARM_ESTIMATE_LABELS
+
+    def step(self, t: float, dt: float, sample: JointSample) -> FloatArray:
+        est = self.inner.step(t, dt, float(sample.position[0]), float(sample.velocity[0]), float(sample.effort[0]))
+        return pack_arm_estimate(est)
+
+
+#: Estimator methods of the arm; the first is the default (estimator parameter ``method``).
+ESTIMATOR_METHODS = ("adaptive", "ls", "gradient")
+
+
+def make_estimator(scenario: str, cfg: Mapping[str, Any], method: str = "adaptive") -> Estimator | None:
+    """The scenario's parameter estimator, or None (the flexible link has none).
+
+    ``method`` (arm): ``adaptive`` - the projected gradient (5.93) with resetting (5.96);
+    ``ls`` / ``gradient`` - identification by (5.50)-(5.53) / (5.69) (config section ``identification``).
+
+    Raises
+    ------
+    ConfigError
+        If ``method`` is not one of :data:`ESTIMATOR_METHODS`.
+    """
     _check(scenario)
+    if method not in ESTIMATOR_METHODS:
+        raise ConfigError(f"estimator method must be one of {list(ESTIMATOR_METHODS)}, got {method!r}")
     if scenario != MEGATORQUE:
         return None
+    if method != "adaptive":
+        from ..estimation.base_link_identification import BaseLinkIdentifier
+
+        return ArmIdentifier(BaseLinkIdentifier.from_config(cfg, algorithm=method))  # type: ignore[arg-type]
     from ..controllers.mechanical import BaseLinkEstimator
 
     return ArmEstimator(BaseLinkEstimator.from_config(cfg))

@@ -4,6 +4,10 @@ Publishes ``/estimator/estimate``: θ̂ = [I0, I1, d0, d1, f_v, f_c] (5.93), the
 current θ̂*(t) = [Î, d̂, f̂_v, f̂_c] (5.80), φ̂*(t) (5.81), the window start t0
 and whether the window was reset (5.96) at this sample, labelled, with the
 sample's stamp.
+
+Parameter ``method``: ``adaptive`` (default, the above) or ``ls`` / ``gradient`` - identification
+by the modified least squares (5.50)-(5.53) or gradient (5.69) on the filtered base-link model
+(:mod:`lipschitz_ctl.estimation.base_link_identification`), published in the same layout.
 """
 
 from __future__ import annotations
@@ -15,8 +19,14 @@ from msg_utils.conversions import JointSample, make_array
 from msg_utils.topics import ESTIMATE
 
 from ..errors import ConfigError, ValidationError
-from .adapters import make_estimator
+from .adapters import ESTIMATOR_METHODS, make_estimator
+from .common import ParamSpec, one_of
 from .sample_consumer import SampleConsumer
+
+ESTIMATOR_PARAMS = (
+    ParamSpec("method", "adaptive", "adaptive (5.93) | ls (5.50)-(5.53) | gradient (5.69) identification",
+              one_of(*ESTIMATOR_METHODS), read_only=True),
+)
 
 
 class EstimatorNode(SampleConsumer):
@@ -26,8 +36,9 @@ class EstimatorNode(SampleConsumer):
                  keep_log: bool = False, **kwargs: Any) -> None:
         from std_msgs.msg import Float64MultiArray
 
-        super().__init__(node_name, cfg=cfg, **kwargs)
-        est = make_estimator(self.scenario, self.cfg)
+        super().__init__(node_name, cfg=cfg, extra_params=ESTIMATOR_PARAMS, **kwargs)
+        self.method = str(self.p["method"])
+        est = make_estimator(self.scenario, self.cfg, self.method)
         if est is None:
             raise ConfigError(f"scenario {self.scenario!r} has no parameter estimator")
         self.estimator = est
