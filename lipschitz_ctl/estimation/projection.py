@@ -234,23 +234,25 @@ class SmoothProjection:
 
     def _retract_outside(self, z: list[float], s: float, w: list[float]) -> list[float]:
         """The Newton / scaling correction of :meth:`retract` for z = (theta - rho)/sigma with S(z) = s > 1 - eps/2."""
-        rho, sig, q, n = self._rho_l, self._sig_l, self.q, self.n
+        rho, sig, q, qm1 = self._rho_l, self._sig_l, self.q, self._q_minus_1
         target = self._target
         self.retractions += 1
+        copysign = math.copysign
         # direction in z coordinates: dz_i = w_i (dS/dtheta_i) / sigma_i, dS/dtheta_i = q sgn(z_i)|z_i|^(q-1)/sigma_i
-        dz = [w[i] * q * math.copysign(abs(z[i]) ** (q - 1.0), z[i]) / (sig[i] * sig[i]) for i in range(n)]
+        dz = [wi * q * copysign(abs(zi) ** qm1, zi) / (si * si) for wi, zi, si in zip(w, z, sig)]
         lam = 0.0
         g_prev = math.inf
         for _ in range(50):
-            zl = [z[i] - lam * dz[i] for i in range(n)]
-            g = sum(abs(v) ** q for v in zl) - target
+            zl = [zi - lam * di for zi, di in zip(z, dz)]
+            g = sum([abs(v) ** q for v in zl]) - target
             if g <= 1e-12 * target:
-                return [rho[i] + sig[i] * zl[i] for i in range(n)]
-            dg = -q * sum(math.copysign(abs(zl[i]) ** (q - 1.0), zl[i]) * dz[i] for i in range(n))
+                return [ri + si * v for ri, si, v in zip(rho, sig, zl)]
+            dg = -q * sum([copysign(abs(v) ** qm1, v) * di for v, di in zip(zl, dz)])
             if dg >= 0.0 or g >= g_prev:
                 break  # passed the line's minimum, which lies above {P = 1}: no root on this line
             g_prev = g
             lam -= g / dg
+        n = self.n
         fixed = sum(abs(z[i]) ** q for i in range(n) if w[i] == 0.0)
         free = s - fixed
         if fixed > target or free <= 0.0:
