@@ -96,6 +96,13 @@ def _finite_measurement(name: str, value: Any) -> float:
     return x
 
 
+def _period(dt: Any) -> float:
+    """``positive("dt", dt)`` with a shortcut for the usual finite float > 0 (this runs at every tick)."""
+    if type(dt) is float and 0.0 < dt < math.inf:
+        return dt
+    return positive("dt", dt)
+
+
 # ----------------------------------------------------------------------------
 # Reference signals
 # ----------------------------------------------------------------------------
@@ -380,7 +387,7 @@ class BaseLinkEstimator:
         tt = _finite_measurement("t", t)
         q = _finite_measurement("q1", q1)
         v = _finite_measurement("qd1", qd1)
-        h = positive("dt", dt)
+        h = _period(dt)
         if self.window.index_at(tt) < self.window.index:
             raise ValidationError(f"time must be non-decreasing: t = {tt} is before window start {self.window.t0}")
         th, t0, tau, reset = self._step_trusted(tt, h, q, v)
@@ -584,7 +591,7 @@ class AdaptiveBaseController:
         tt = _finite_measurement("t", t)
         q = _finite_measurement("q1", q1)
         v = _finite_measurement("qd1", qd1)
-        positive("dt", dt)
+        _period(dt)
         sig = tracking_signals(self.trajectory, self.gamma, tt, q, v)
         self.last = sig
         sgn = math.tanh(v / self.sign_smoothing)
@@ -667,7 +674,7 @@ class IdealBaseController:
         x2 = _finite_measurement("q2", q2)
         v2 = _finite_measurement("qd2", qd2)
         u2 = _finite_measurement("tau2", tau2)
-        positive("dt", dt)
+        _period(dt)
         p = self.params
         qd, qd_dot, qd_ddot = self.trajectory(tt)
         e = x1 - qd
