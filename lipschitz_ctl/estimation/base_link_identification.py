@@ -220,7 +220,11 @@ class BaseLinkIdentifier:
         return hit
 
     def signals(self, t: float, q1: float, qd1: float, tau1: float) -> tuple[float, FloatArray]:
-        """Advance the filters to ``t`` and return (z, phi) of the model (5.1) at ``t`` (no checks)."""
+        """Advance the filters to ``t`` and return (z, phi) of the model (5.1) at ``t`` (no checks).
+
+        The filter states are those of (5.15a-b) with Lambda(s) = (s + lambda)^2, one column per input
+        (q1, tau1, sgn q1', 1); s^2 H[q1] uses (5.9): s^2/Lambda q1 = q1 - lambda^T x.
+        """
         sgn = math.tanh(qd1 / self.sign_smoothing)
         if self._X is None or self._prev is None:
             # at rest at q1 before the first sample: s H[q1] = s^2 H[q1] = 0, no torque, no d'
@@ -247,6 +251,9 @@ class BaseLinkIdentifier:
 
     def step(self, t: float, dt: float, q1: float, qd1: float, tau1: float) -> BaseLinkEstimate:
         """Estimate at ``t`` from the joint state sampled at ``t``; the law is then advanced to ``t + dt``.
+
+        (z, phi) of the filtered model (5.1)/(5.7) go to the modified LS (5.50)-(5.53) or gradient (5.69);
+        the estimate is theta^*_hat = Lambda(t + l, t0) theta_hat (5.59) and its rate (5.61).
 
         Parameters
         ----------
