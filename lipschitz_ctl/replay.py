@@ -167,7 +167,12 @@ def replay_offline(
     from .nodes.common import time_of
 
     t_load = time.perf_counter()
-    rec = bags.read_raw(bag, [JOINT_STATES, GROUND_TRUTH, ESTIMATE, OBSERVER_STATE, CLOCK], recover=recover)
+    # /clock only tells lockstep from real time: an intact bag's metadata counts it, so it is not read
+    rec = bags.read_raw(bag, [JOINT_STATES, GROUND_TRUTH, ESTIMATE, OBSERVER_STATE], recover=recover)
+    if rec.bag_counts:
+        n_clock = rec.bag_counts.get(CLOCK, 0)
+    else:  # recovered from a damaged bag: count what survived of /clock
+        n_clock = len(bags.recover_raw(bag, [CLOCK]).messages)
     if not any(m.topic == JOINT_STATES for m in rec.messages):
         raise BagError(f"bag {bag} holds no {JOINT_STATES}")
     from msg_utils.batch_decode import decode_joint_states
@@ -176,7 +181,7 @@ def replay_offline(
     name = scenario or _scenario_of(first_names)
     cfg = cfg if cfg is not None else load_scenario_config(name)
     w = wiring(name, cfg)
-    lockstep = any(m.topic == CLOCK for m in rec.messages)
+    lockstep = n_clock > 0
     load_s = time.perf_counter() - t_load
 
     # --- the replay proper: decode -> estimator / observer, as fast as possible
@@ -210,7 +215,7 @@ def replay_offline(
         "load_s": load_s,
         "replay_s": replay_s,
         "speed_x_realtime": duration / replay_s if replay_s > 0 else None,
-        "topic_counts": bags.topic_counts(rec.messages),
+        "topic_counts": {**({CLOCK: n_clock} if n_clock else {}), **bags.topic_counts(rec.messages)},
         "complete_replay_s": None,
     }
     # --- comparisons

@@ -133,8 +133,14 @@ def mcap_file(path: Path | str) -> Path:
     return files[0]
 
 
-def iter_raw(path: Path | str, topics: Sequence[str] | None = None) -> Iterator[RawMessage]:
+def iter_raw(
+    path: Path | str, topics: Sequence[str] | None = None, *, counts: dict[str, int] | None = None
+) -> Iterator[RawMessage]:
     """Every message of an intact bag in time order, read with rosbags' ``AnyReader``.
+
+    ``counts``, if given, receives the number of messages of every topic in the
+    bag (from its metadata, all topics, not only ``topics``) once it is opened,
+    so a topic that is only counted need not be read.
 
     Raises
     ------
@@ -157,6 +163,9 @@ def iter_raw(path: Path | str, topics: Sequence[str] | None = None) -> Iterator[
             "`lipschitz-ctl replay --recover` reads every complete chunk"
         ) from exc
     try:
+        if counts is not None:
+            for c in reader.connections:
+                counts[c.topic] = counts.get(c.topic, 0) + int(c.msgcount)
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
         try:
             for conn, t_ns, data in reader.messages(connections=conns):
@@ -174,6 +183,8 @@ class Recovery:
     messages: list[RawMessage]
     complete: bool
     error: str = ""
+    #: Messages per topic of the whole bag from its metadata (intact bags read by :func:`read_raw`; else empty).
+    bag_counts: dict[str, int] = field(default_factory=dict)
 
 
 def recover_raw(path: Path | str, topics: Sequence[str] | None = None) -> Recovery:
@@ -223,7 +234,8 @@ def read_raw(path: Path | str, topics: Sequence[str] | None = None, *, recover: 
         If the bag is unreadable and ``recover`` is False.
     """
     try:
-        return Recovery(list(iter_raw(path, topics)), complete=True)
+        counts: dict[str, int] = {}
+        return Recovery(list(iter_raw(path, topics, counts=counts)), complete=True, bag_counts=counts)
     except BagError:
         if not recover:
             raise

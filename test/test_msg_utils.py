@@ -146,6 +146,12 @@ def test_bag_reads_back_with_rosbags_and_mcap_ros2_with_jazzy_hashes_and_qos(tmp
     assert by_topic[topics.JOINT_STATES]["offered_qos_profiles"][0]["reliability"] == "best_effort"
     assert by_topic[topics.JOINT_COMMANDS]["offered_qos_profiles"][0]["reliability"] == "reliable"
     assert [m.data for m in bags.iter_raw(bag)] == raws
+    # counts of every topic from the metadata, also of topics not read; they match the third-party count
+    seen: dict[str, int] = {}
+    only_states = list(bags.iter_raw(bag, [topics.JOINT_STATES], counts=seen))
+    assert seen == third_party and len(only_states) == 300
+    rec = bags.read_raw(bag, [topics.JOINT_COMMANDS])
+    assert rec.complete and rec.bag_counts == third_party and len(rec.messages) == 300
 
 
 def test_writer_refuses_existing_directory_and_unknown_topic(tmp_path):
@@ -169,7 +175,7 @@ def test_truncated_bag_is_a_clear_error_and_recovers_complete_chunks(tmp_path):
     with pytest.raises(BagError, match="truncated or corrupted"):
         list(bags.iter_raw(cut))
     rec = bags.read_raw(cut, recover=True)
-    assert not rec.complete and "truncated" in rec.error
+    assert not rec.complete and "truncated" in rec.error and rec.bag_counts == {}  # no metadata to count from
     got = [m.data for m in rec.messages]
     # every recovered message is exactly the written one, in order, from the start
     assert 0 < len(got) < len(raws) and got == raws[: len(got)]
