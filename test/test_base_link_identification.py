@@ -215,6 +215,6 @@ def test_harness_run_in_identification_mode(tmp_path):
     assert np.allclose(tr.theta_hat, offline.theta_hat, rtol=1e-12, atol=1e-9)
     assert np.allclose(tr.theta_star, offline.theta_star, rtol=1e-12, atol=1e-9)
     # the adaptive controller ran on these estimates and still tracks
-    assert float(np.max(np.abs(tr.e1[tr.t > 1.0]))) < 0.05
+    assert float(np.max(np.abs(tr.e1[tr.t > 1.0]))) < 0.04  # the acceptance bound; measured 0.0011 over 4-16 s
     with pytest.raises(ConfigError, match="estimator method must be one of"):
         make_estimator("megatorque", cfg, "kalman")

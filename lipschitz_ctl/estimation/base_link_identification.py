@@ -29,7 +29,8 @@ position, the drive velocity (the mean speed over the period that ended at ``t``
 applied over that period (zero-order held, as the plant reports it). The filters are advanced
 exactly over the elapsed time: the torque, the sign and the constant 1 are zero-order held, the
 position is first-order held (linear between samples) -- both discretizations are exact for
-such inputs (matrix exponential, :func:`scipy.linalg.expm`).
+such inputs (matrix exponential, :func:`scipy.linalg.expm`). After missed samples the reported
+torque is held over the whole gap (the joint state carries only the last period's torque).
 """
 
 from __future__ import annotations
