@@ -182,6 +182,9 @@ def replay_offline(
     cfg = cfg if cfg is not None else load_scenario_config(name)
     w = wiring(name, cfg)
     lockstep = n_clock > 0
+    if name == "megatorque":  # import the arm's estimator and observer now: replay_s times the replay, not imports
+        from .controllers import mechanical  # noqa: F401
+        from .estimation import joint_velocity_observer  # noqa: F401
     load_s = time.perf_counter() - t_load
 
     # --- the replay proper: decode -> estimator / observer, as fast as possible

@@ -18,7 +18,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import comb
 
 from ..errors import ValidationError
 from ..validation import finite_scalar, positive
@@ -71,6 +70,15 @@ def basis_vector_rate(t: float, t0: float, p: int) -> FloatArray:
     return out
 
 
+def _binomials(p: int) -> FloatArray:
+    """Matrix of C(i, j) at (j, i) for 0 <= i, j <= p (zero for j > i), exact integers as floats.
+
+    ``math.comb`` rather than ``scipy.special.comb``: the same exact values for these small
+    integers, without importing scipy.special (a quarter of a second) for the estimator.
+    """
+    return np.array([[float(math.comb(i, j)) for i in range(p + 1)] for j in range(p + 1)])
+
+
 def shift_matrix(t_r: float, t0: float, p: int) -> FloatArray:
     """A(t_r, t0) of (5.42): coefficients at t0 -> coefficients at t_r.
 
@@ -80,7 +88,7 @@ def shift_matrix(t_r: float, t0: float, p: int) -> FloatArray:
     J, I = np.meshgrid(i, i, indexing="ij")
     with np.errstate(invalid="ignore"):
         powers = np.where(I >= J, np.power(float(t_r - t0), np.maximum(I - J, 0).astype(float)), 0.0)
-    return np.asarray(comb(I, J) * powers, dtype=float)
+    return np.asarray(_binomials(p) * powers, dtype=float)
 
 
 #: Number of window shifts whose B matrix :meth:`LocalPolynomialBasis.shift` keeps.
@@ -112,7 +120,7 @@ class LocalPolynomialBasis:
         for off, p in zip(self.offsets, self.orders):
             i = np.arange(p + 1)
             J, I = np.meshgrid(i, i, indexing="ij")
-            binom = np.asarray(comb(I, J), dtype=float)
+            binom = _binomials(p)
             self._shift_tables.append((off, binom, np.maximum(I - J, 0).astype(float), I >= J))
         self._shift_cache: dict[float, FloatArray] = {}
 
