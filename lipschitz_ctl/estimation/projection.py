@@ -281,10 +281,12 @@ class SmoothProjection:
     def step_list(self, th: list[float], gamma: list[float], y: list[float], dt: float) -> list[float]:
         """:meth:`step` on lists of Python floats (n entries each), returning a new list.
 
-        The allocation-free core for trusted callers (the estimators' per-tick
-        path), which pass lists they built themselves: no conversion and no
-        checks here. P (5.91), its gradient (5.92) and the retraction test share
-        one pass over the coordinates each.
+        The explicit-Euler step of (5.93) with the projection (5.92) and the
+        retraction, for trusted callers (the estimators' per-tick path) that pass
+        lists they built themselves: no conversion and no checks here. P (5.91)
+        and the retraction test are first decided by two precomputed boxes (see
+        :meth:`_shortcut_box`); only outside them are the exact sums formed, so
+        the result is the same as with the sums always formed.
         """
         rho, sig, q, qm1 = self._rho_l, self._sig_l, self.q, self._q_minus_1
         # theta in the inner box (see _inner_box) gives P < 0 - the exact sum only decides that - so the
