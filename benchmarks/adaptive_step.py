@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 
+from lipschitz_ctl.bench import BenchResult, print_result
 from lipschitz_ctl.config import load_scenario_config
 from lipschitz_ctl.controllers.adaptive_observer import AdaptiveObserverController
 from lipschitz_ctl.scenarios.adaptive import _design_from_cfg, _lugre_parts, example_4_2_system
@@ -24,7 +25,7 @@ def _time_steps(ctl: AdaptiveObserverController, x: np.ndarray, dt: float) -> fl
     return (time.perf_counter() - t0) / N * 1e6
 
 
-def main() -> None:
+def run(quick: bool = False) -> BenchResult:
     rows = []
     cfg = load_scenario_config("example-4-2")
     d = _design_from_cfg(example_4_2_system(cfg), cfg["design"])
@@ -35,10 +36,13 @@ def main() -> None:
     d = _design_from_cfg(system, cfg["design"])
     ctl = AdaptiveObserverController(d, reference=ref)
     rows.append(("lugre-link (q=3, tracking)", _time_steps(ctl, np.array([0.0, 1.0]), 2e-3)))
-    print(f"{'law':36s} {'µs/step':>10s} {'share of 2 ms':>14s}")
-    for name, us in rows:
-        print(f"{name:36s} {us:10.1f} {us / 2000.0:14.1%}")
+    return BenchResult(
+        title="Chapter 4 adaptive law: µs per AdaptiveObserverController.step",
+        columns=["law", "µs/step", "share of the 2 ms period"],
+        rows=[[name, us, f"{us / 2000.0:.1%}"] for name, us in rows],
+        summary={"adaptive_step_us": {name: us for name, us in rows}},
+    )
 
 
 if __name__ == "__main__":
-    main()
+    print_result(run())

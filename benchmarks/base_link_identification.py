@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from lipschitz_ctl.bench import BenchResult, print_result
 from lipschitz_ctl.config import load_scenario_config
 from lipschitz_ctl.controllers.mechanical import AdaptiveBaseController, DesiredTrajectory, ElbowTorqueSchedule
 from lipschitz_ctl.estimation.base_link_identification import BaseLinkIdentifier
@@ -64,33 +65,32 @@ def closed_loop(cfg: dict[str, Any], method: str) -> dict[str, np.ndarray]:
     return out
 
 
-def row(case: str, method: str, r: dict[str, np.ndarray], span: tuple[float, float], i_ref: np.ndarray) -> str:
+COLUMNS = ["case", "method", "span [s]", "I_ref", "I_hat", "p-p I", "p-p I_hat", "fv_hat", "fc_hat", "std d",
+           "rms d_hat - d", "max |e1|", "µs/step"]
+
+
+def row(case: str, method: str, r: dict[str, np.ndarray], span: tuple[float, float], i_ref: np.ndarray
+        ) -> list[Any]:
     m = (r["t"] >= span[0]) & (r["t"] < span[1])
     d_err = float(np.sqrt(np.mean((r["d_hat"][m] - r["d"][m]) ** 2)))
-    return (f"{case:<26} {method:<8} {span[0]:>4.0f}-{span[1]:<4.0f} {float(np.mean(i_ref[m])):>7.3f} "
-            f"{float(np.mean(r['I_hat'][m])):>7.3f} {float(np.ptp(r['I'][m])):>6.3f} "
-            f"{float(np.ptp(r['I_hat'][m])):>6.3f} "
-            f"{float(np.mean(r['fv_hat'][m])):>7.3f} {float(np.mean(r['fc_hat'][m])):>7.3f} "
-            f"{float(np.std(r['d'][m])):>6.1f} {d_err:>6.1f} {float(np.max(np.abs(r['e1'][m]))):>8.4f} "
-            f"{float(r['step_us'][0]):>6.0f}")
+    return [case, method, f"{span[0]:.0f}-{span[1]:.0f}", float(np.mean(i_ref[m])), float(np.mean(r["I_hat"][m])),
+            float(np.ptp(r["I"][m])), float(np.ptp(r["I_hat"][m])), float(np.mean(r["fv_hat"][m])),
+            float(np.mean(r["fc_hat"][m])), float(np.std(r["d"][m])), d_err, float(np.max(np.abs(r["e1"][m]))),
+            float(r["step_us"][0])]
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=30.0)
-    args = ap.parse_args()
-    base = load_scenario_config("megatorque", overrides=[f"sim.t_final={args.seconds}"])
+def run(quick: bool = False, seconds: float | None = None) -> BenchResult:
+    seconds = seconds if seconds is not None else (10.0 if quick else 30.0)
+    base = load_scenario_config("megatorque", overrides=[f"sim.t_final={seconds}"])
     p = MegatorqueParams.from_config(base)
-    print(f"{'case':<26} {'method':<8} {'span s':<9} {'I_ref':>7} {'I_hat':>7} {'pp I':>6} {'pp Ih':>6} "
-          f"{'fv_hat':>7} {'fc_hat':>7} {'std d':>6} {'rms ed':>6} {'max|e1|':>8} {'us/st':>6}")
-    print(f"(truth: fv = {p.fv1}, fc = {p.fc1}; I_ref = p1 + 2 p3 cos q2 for (a), I(t) (5.103) for (b))")
+    rows: list[list[Any]] = []
     a = copy.deepcopy(base)
     a["elbow"]["torques"] = [0.0, 0.0]
     a["identification"].update(CONSTANT_SETUP)
-    half = args.seconds / 2
+    half = seconds / 2
     for method in ("ls", "gradient"):
         ra = closed_loop(a, method)
-        print(row("(a) elbow unpowered", method, ra, (half, args.seconds), p.p1 + 2 * p.p3 * np.cos(ra["q2"])))
+        rows.append(row("(a) elbow unpowered", method, ra, (half, seconds), p.p1 + 2 * p.p3 * np.cos(ra["q2"])))
     variants: list[tuple[str, str, dict[str, Any]]] = [
         ("(b) Sec. 5.2.3", "ls", {}),
         ("(b) Sec. 5.2.3", "gradient", {}),
@@ -101,9 +101,22 @@ def main() -> None:
         b = copy.deepcopy(base)
         b["identification"].update(change)
         rb = closed_loop(b, method)
-        for span in ((4.0, min(16.0, args.seconds)), (18.0, args.seconds)):
+        for span in ((4.0, min(16.0, seconds)), (18.0, seconds)):
             if span[1] > span[0]:
-                print(row(case, method, rb, span, rb["I"]))
+                rows.append(row(case, method, rb, span, rb["I"]))
+    return BenchResult(
+        title="Estimator identification mode (LS / gradient) in closed loop with (5.79)",
+        columns=COLUMNS,
+        rows=rows,
+        notes=[f"truth: fv = {p.fv1}, fc = {p.fc1}; I_ref = p1 + 2 p3 cos q2 for (a), I(t) (5.103) for (b)"],
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=30.0)
+    args = ap.parse_args()
+    print_result(run(seconds=args.seconds))
 
 
 if __name__ == "__main__":

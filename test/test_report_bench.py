@@ -59,3 +59,11 @@ def test_bench_markdown_describes_machine() -> None:
 def test_bench_unknown(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "--only", "nope"]) == 2
     assert "unknown benchmark(s) ['nope']" in capsys.readouterr().err
+
+
+def test_every_benchmark_defines_run() -> None:
+    from lipschitz_ctl.bench import load
+
+    for name, path in available().items():
+        module = load(name, path)
+        assert callable(module.run), name
