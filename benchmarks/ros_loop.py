@@ -35,13 +35,13 @@ def cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def ours(mode: str, seconds: float, bag_dir: Path) -> tuple[dict[str, Any], Path | None]:
+def ours(mode: str, seconds: float, bag_dir: Path, *, record: bool = True) -> tuple[dict[str, Any], Path | None]:
     from lipschitz_ctl.config import load_scenario_config
     from lipschitz_ctl.harness import Loop, LoopOptions
     from lipschitz_ctl.harness.results import timing_metrics
 
     cfg = load_scenario_config("megatorque")
-    with Loop("megatorque", cfg, LoopOptions(mode=mode, seconds=seconds, bag_dir=bag_dir,
+    with Loop("megatorque", cfg, LoopOptions(mode=mode, seconds=seconds, bag_dir=bag_dir, record=record,
                                              bag_name=f"bench-{mode}")) as loop:
         c0 = cpu_s()
         loop.run()
@@ -195,11 +195,15 @@ def run(quick: bool = False) -> Any:
     from lipschitz_ctl.bench import BenchResult
 
     seconds = 5.0 if quick else 30.0
+    # The baseline is four trivial nodes, so the like-for-like rows are our four nodes without the
+    # recorder; the recorded run (what `lipschitz-ctl run` does) is reported beside them.
     with tempfile.TemporaryDirectory() as tmp:
         b_rt = baseline(seconds)
-        rt, _ = ours("realtime", seconds, Path(tmp))
+        rt, _ = ours("realtime", seconds, Path(tmp), record=False)
+        rt_rec, _ = ours("realtime", seconds, Path(tmp))
         b_ls = baseline(seconds, lockstep=True)
-        ls, bag = ours("lockstep", seconds, Path(tmp))
+        ls, _ = ours("lockstep", seconds, Path(tmp), record=False)
+        ls_rec, bag = ours("lockstep", seconds, Path(tmp))
         rp = replay_numbers(bag) if bag is not None else {}
     rows: list[list[Any]] = []
     for k in ("rate_hz", "tick_interval_p50_ms", "tick_interval_p99_ms", "tick_interval_max_ms", "latency_p50_ms",
@@ -208,8 +212,11 @@ def run(quick: bool = False) -> Any:
         ratio = ours_v / base_v if isinstance(ours_v, (int, float)) and base_v else None
         rows.append([f"real time: {k}", ours_v, "-" if base_v is None else base_v, "-" if ratio is None else ratio])
     rows.append(["real time: ticks late by > 1 period", rt.get("ticks_late_by_more_than_one_period"), "-", "-"])
+    for k in ("rate_hz", "tick_interval_p99_ms", "latency_p99_ms", "missed_ticks", "cpu_percent"):
+        rows.append([f"real time + recorder: {k}", rt_rec.get(k), "-", "-"])
     rows.append(["lockstep: cycles per wall second", ls["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"],
                  ls["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"]])
+    rows.append(["lockstep + recorder: cycles per wall second", ls_rec["lockstep_cycles_per_s"], "-", "-"])
     rows.append(["replay: × real time (estimator + observer)", rp.get("speed_x_realtime"), "-", "-"])
     rows.append(["replay: × real time incl. bag reading", rp.get("speed_x_realtime_including_io"),
                  rp.get("rosbags_x_realtime"), "-"])
@@ -226,7 +233,10 @@ def run(quick: bool = False) -> Any:
             "baseline_rate_hz": b_rt.get("rate_hz"),
             "baseline_latency_p99_ms": b_rt.get("latency_p99_ms"),
         },
+        "realtime_with_recorder": {k: rt_rec.get(k) for k in ("rate_hz", "tick_interval_p99_ms", "latency_p99_ms",
+                                                              "missed_ticks", "cpu_percent")},
         "lockstep_cycles_per_s": ls["lockstep_cycles_per_s"],
+        "lockstep_with_recorder_cycles_per_s": ls_rec["lockstep_cycles_per_s"],
         "baseline_lockstep_cycles_per_s": b_ls["lockstep_cycles_per_s"],
         "replay_speed_x_realtime": rp.get("speed_x_realtime"),
         "replay_speed_x_realtime_including_io": rp.get("speed_x_realtime_including_io"),
@@ -234,7 +244,7 @@ def run(quick: bool = False) -> Any:
     }
     return BenchResult(
         title=f"ROS 2 loop: Megatorque nodes vs four trivial nodes, same topology, same process ({seconds:g} s)",
-        columns=["quantity", "our nodes (+ recorder)", "baseline: trivial nodes / plain rosbags", "ratio"],
+        columns=["quantity", "our four nodes", "baseline: four trivial nodes / plain rosbags", "ratio"],
         rows=rows,
         summary=summary,
         notes=["targets: >= 499.5 Hz, tick p99 <= 2.3 ms, latency p99 <= 1 ms, CPU <= 1.5x baseline, "
