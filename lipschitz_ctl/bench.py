@@ -58,6 +58,11 @@ def format_cell(x: Any) -> str:
     return str(x)
 
 
+def md_cell(text: Any) -> str:
+    """A Markdown table cell: ``|`` escaped so |e1| does not split the cell."""
+    return str(text).replace("|", "\\|")
+
+
 def print_result(res: BenchResult, file: Any = None) -> None:
     """Print one benchmark as a rich table."""
     from rich.console import Console
@@ -86,8 +91,9 @@ def markdown(results: Sequence[BenchResult]) -> str:
         "",
     ]
     for r in results:
-        lines += [f"## {r.title}", "", "| " + " | ".join(r.columns) + " |", "|" + "---|" * len(r.columns)]
-        lines += ["| " + " | ".join(format_cell(x) for x in row) + " |" for row in r.rows]
+        lines += [f"## {r.title}", "", "| " + " | ".join(md_cell(c) for c in r.columns) + " |",
+                  "|" + "---|" * len(r.columns)]
+        lines += ["| " + " | ".join(md_cell(format_cell(x)) for x in row) + " |" for row in r.rows]
         lines += [""] + [f"- {n}" for n in r.notes] + [""]
     return "\n".join(lines)
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .bench import md_cell
 from .config import load_scenario_config
 from .errors import ConfigError, LipschitzCtlError
 from .reporting import agreement_text, format_number
@@ -57,7 +58,8 @@ def _md_table(rows: Sequence[Comparison]) -> list[str]:
     out = ["| quantity | ours | thesis | rel. error / bound | note |", "|---|---|---|---|---|"]
     for c in rows:
         out.append(
-            f"| {c.quantity} | {format_number(c.ours)} | {c.thesis_text} | {agreement_text(c)} | {c.note} |"
+            f"| {md_cell(c.quantity)} | {format_number(c.ours)} | {c.thesis_text} | {agreement_text(c)} | "
+            f"{md_cell(c.note)} |"
         )
     return out
 
@@ -164,7 +166,7 @@ def render(sections: Sequence[Section], out: Path) -> str:
             metrics = _flat_metrics(res.metrics)
             if metrics:
                 lines += ["| metric | value |", "|---|---|"]
-                lines += [f"| {k} | {format_number(v)} |" for k, v in metrics]
+                lines += [f"| {md_cell(k)} | {md_cell(format_number(v))} |" for k, v in metrics]
                 lines += [""]
             for note in res.notes:
                 lines += [f"- {note}"]
