@@ -7,6 +7,7 @@ naming the argument, the expected shape and what it found.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -91,24 +92,19 @@ def as_vector(name: str, value: Any, *, size: int | None = None) -> FloatArray:
 
 def positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
     """Return ``value`` as a finite float > 0 (or >= 0 with ``allow_zero``)."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValidationError(f"{name} must be a real number, got {value!r}") from exc
-    if not np.isfinite(x):
-        raise ValidationError(f"{name} must be finite, got {x}")
+    x = finite_scalar(name, value)
     if x < 0 or (x == 0 and not allow_zero):
         raise ValidationError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {x}")
     return x
 
 
 def finite_scalar(name: str, value: Any) -> float:
-    """Return ``value`` as a finite float."""
+    """Return ``value`` as a finite float (cheap enough for per-sample checks)."""
     try:
         x = float(value)
     except (TypeError, ValueError) as exc:
         raise ValidationError(f"{name} must be a real number, got {value!r}") from exc
-    if not np.isfinite(x):
+    if not math.isfinite(x):
         raise ValidationError(f"{name} must be finite, got {x}")
     return x
 

@@ -87,13 +87,7 @@ def _key(sec: Mapping[str, Any], section: str, key: str) -> Any:
 
 
 def _finite_measurement(name: str, value: Any) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValidationError(f"measurement {name} must be a real number, got {value!r}") from exc
-    if not math.isfinite(x):
-        raise ValidationError(f"measurement {name} must be finite, got {x}")
-    return x
+    return finite_scalar(f"measurement {name}", value)
 
 
 def _period(dt: Any) -> float:

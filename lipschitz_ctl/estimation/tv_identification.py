@@ -102,12 +102,7 @@ class _WindowedEstimator(ABC):
     def _check(self, t: float, dt: float, z: Any, phi: Any) -> tuple[float, float, float, FloatArray]:
         tt = finite_scalar("t", t)
         h = positive("dt", dt)
-        try:
-            zz = float(z)
-        except (TypeError, ValueError) as exc:
-            raise ValidationError(f"measurement z must be a real number, got {z!r}") from exc
-        if not np.isfinite(zz):
-            raise ValidationError(f"measurement z must be finite, got {zz}")
+        zz = finite_scalar("measurement z", z)
         ph = as_vector("regressor phi", phi, size=self.m)
         if self.window.index_at(tt) < self.window.index:
             raise ValidationError(f"time must be non-decreasing: t = {tt} is before window start {self.window.t0}")
