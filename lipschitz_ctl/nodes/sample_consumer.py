@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from abc import ABCMeta, abstractmethod
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -14,7 +15,7 @@ from .common import ParamSpec, RateMeter, time_of
 from .suite_node import StampOrder, SuiteNode
 
 
-class SampleConsumer(SuiteNode):
+class SampleConsumer(SuiteNode, metaclass=ABCMeta):
     """Subscribes ``/joint_states`` and hands each valid, in-order, fresh sample to :meth:`on_sample`.
 
     Dropped (counted, rate-limited log, never forwarded): wrong joint names or
@@ -63,8 +64,9 @@ class SampleConsumer(SuiteNode):
         self.on_sample(t, sample)
         self.step_time_max = max(self.step_time_max, time.perf_counter() - t_start)
 
-    def on_sample(self, t: float, sample: JointSample) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError  # subclasses implement; SampleConsumer is never instantiated alone
+    @abstractmethod
+    def on_sample(self, t: float, sample: JointSample) -> None:
+        """Handle one validated joint-state sample at scenario time ``t`` (the node's one ``step()`` call)."""
 
     def health_values(self) -> dict[str, Any]:
         out = super().health_values()
