@@ -123,14 +123,19 @@ def _replay_arm(
 
 
 def _replay_adapters(
-    name: str, cfg: Mapping[str, Any], dt: float, joint_names: tuple[str, ...], js: JointStates, times: list[float]
+    name: str, cfg: Mapping[str, Any], dt: float, joint_names: tuple[str, ...], js: JointStates, times: list[float],
+    *, method: str = "adaptive",
 ) -> tuple[np.ndarray | None, np.ndarray, tuple[str, ...]]:
-    """Other scenarios: the node adapters sample by sample (estimate rows or None, observer rows, labels)."""
+    """The node adapters sample by sample (estimate rows or None, observer rows, labels).
+
+    Used for the scenarios without batch methods and for the arm's identification
+    methods (``method`` = ``ls`` / ``gradient``, the estimator node's ``method`` parameter).
+    """
     from msg_utils.conversions import JointSample
 
     from .nodes.adapters import make_estimator, make_observer
 
-    estimator = make_estimator(name, cfg)
+    estimator = make_estimator(name, cfg, method=method)
     observer = make_observer(name, cfg)
     est_rows: list[np.ndarray] = []
     obs_rows: list[np.ndarray] = []
@@ -150,8 +155,12 @@ def replay_offline(
     cfg: Mapping[str, Any] | None = None,
     recover: bool = False,
     observer_params: Mapping[str, Any] | None = None,
+    method: str = "adaptive",
 ) -> dict[str, Any]:
     """Run the scenario's estimator and observer over the bag's joint states; compare; time it.
+
+    ``method`` is the estimator node's ``method`` parameter the bag was recorded
+    with (``adaptive``, or the identification methods ``ls`` / ``gradient``).
 
     Returns a JSON-able mapping: sample count, recorded duration, replay time
     and speed (× real time), max |replayed − live| per topic, and errors
@@ -196,10 +205,10 @@ def replay_offline(
         origin = float(js.stamp[0])
         times = [time_of(s, origin=origin, dt=w.dt) for s in js.stamp.tolist()]
     E: np.ndarray | None
-    if name == "megatorque":
+    if name == "megatorque" and method == "adaptive":
         E, O, labels = _replay_arm(cfg, w.dt, js, times, observer_params or {})
     else:
-        E, O, labels = _replay_adapters(name, cfg, w.dt, w.joint_names, js, times)
+        E, O, labels = _replay_adapters(name, cfg, w.dt, w.joint_names, js, times, method=method)
     stamps = js.stamp.tolist()
     est_out: dict[float, np.ndarray] = dict(zip(stamps, E)) if E is not None else {}
     obs_out: dict[float, np.ndarray] = dict(zip(stamps, O))
@@ -366,7 +375,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             if not args.scenario:
                 raise ConfigError("--config needs --scenario")
             cfg = load_scenario_config(args.scenario, config_file=args.config)
-        result = replay_offline(args.bag, scenario=args.scenario, cfg=cfg, recover=args.recover)
+        result = replay_offline(args.bag, scenario=args.scenario, cfg=cfg, recover=args.recover, method=args.method)
     if args.json:
         print(dumps(result))
         return 0
@@ -401,4 +410,6 @@ def add_command(subparsers: Any) -> None:
     p.add_argument("--recover", action="store_true", help="use the complete chunks of a truncated bag")
     p.add_argument("--scenario", default=None, help="scenario (default: from the recorded joint names)")
     p.add_argument("--config", type=Path, default=None, help="scenario YAML (with --scenario)")
+    p.add_argument("--method", choices=["adaptive", "ls", "gradient"], default="adaptive",
+                   help="the estimator node's method the bag was recorded with (default adaptive)")
     p.set_defaults(func=cmd_replay)
