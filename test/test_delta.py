@@ -134,3 +134,11 @@ def test_bad_input(M: np.ndarray, N: np.ndarray, match: str) -> None:
 def test_bad_tolerance() -> None:
     with pytest.raises(ValidationError, match="tol"):
         delta(np.eye(2), np.eye(2), tol=0.0)
+
+
+def test_public_api_from_the_design_package() -> None:
+    import lipschitz_ctl.design as design
+
+    assert design.delta(np.array([[-1.0]]), np.array([[0.0]])) == pytest.approx(1.0, rel=1e-12)
+    for name in design.__all__:
+        assert callable(getattr(design, name)), name
