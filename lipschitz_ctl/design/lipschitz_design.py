@@ -20,7 +20,7 @@ the ARE are used), so either gives a valid design.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import control
@@ -298,6 +298,33 @@ def _check_poles(poles: Sequence[complex], n: int) -> NDArray[np.complex128]:
     return p
 
 
+def _preliminary_gain(
+    name: str,
+    gain: object | None,
+    poles: Sequence[complex] | None,
+    shape: tuple[int, int],
+    what: str,
+    *,
+    n: int,
+    check: Callable[[], None],
+    place: Callable[[NDArray[np.complex128]], FloatArray],
+) -> FloatArray:
+    """The pre-feedback gain of Sec. 2.5 step 1: given, placed at ``poles``, or zero.
+
+    Zero (neither given) means no pre-feedback, so A itself must be Hurwitz
+    (A2.4, checked by the design that follows). ``check`` runs the
+    controllability/observability assumption before placing.
+    """
+    if poles is not None and gain is not None:
+        raise ValidationError(f"give at most one of poles= or {name}= for the preliminary {what} gain")
+    if gain is not None:
+        return as_matrix(name, gain, rows=shape[0], cols=shape[1])
+    if poles is None:
+        return np.zeros(shape)
+    check()
+    return place(_check_poles(poles, n))
+
+
 def observer_procedure(
     A: object,
     C: object,
@@ -331,16 +358,11 @@ def observer_procedure(
     Am = as_square("A", A)
     n = Am.shape[0]
     Cm = as_matrix("C", C, cols=n)
-    if poles is not None and L1 is not None:
-        raise ValidationError("give at most one of poles= or L1= for the preliminary observer gain")
-    if poles is None and L1 is None:
-        L1m = np.zeros((n, Cm.shape[0]))  # no pre-feedback: A itself must be Hurwitz (A2.4, checked below)
-    elif L1 is not None:
-        L1m = as_matrix("L1", L1, rows=n, cols=Cm.shape[0])
-    else:
-        assert poles is not None
-        check_observable(Am, Cm)
-        L1m = np.asarray(control.place(Am.T, Cm.T, _check_poles(poles, n))).T
+    L1m = _preliminary_gain(
+        "L1", L1, poles, (n, Cm.shape[0]), "observer", n=n,
+        check=lambda: check_observable(Am, Cm),
+        place=lambda p: np.asarray(control.place(Am.T, Cm.T, p)).T,  # dual of (2.52)
+    )
     Tm = _transform(T, n)
     Ti = np.linalg.inv(Tm)
     A_cl = Am - L1m @ Cm
@@ -372,16 +394,11 @@ def controller_procedure(
     Am = as_square("A", A)
     n = Am.shape[0]
     Bm = as_matrix("B", B, rows=n)
-    if poles is not None and K1 is not None:
-        raise ValidationError("give at most one of poles= or K1= for the preliminary control gain")
-    if poles is None and K1 is None:
-        K1m = np.zeros((Bm.shape[1], n))  # no pre-feedback: A itself must be Hurwitz (A2.4, checked below)
-    elif K1 is not None:
-        K1m = as_matrix("K1", K1, rows=Bm.shape[1], cols=n)
-    else:
-        assert poles is not None
-        check_controllable(Am, Bm)
-        K1m = np.asarray(control.place(Am, Bm, _check_poles(poles, n)))
+    K1m = _preliminary_gain(
+        "K1", K1, poles, (Bm.shape[1], n), "control", n=n,
+        check=lambda: check_controllable(Am, Bm),
+        place=lambda p: np.asarray(control.place(Am, Bm, p)),
+    )
     Tm = _transform(T, n)
     Ti = np.linalg.inv(Tm)
     A_cl = Am - Bm @ K1m
