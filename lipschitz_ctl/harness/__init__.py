@@ -14,7 +14,7 @@ from typing import Any
 from .. import progress
 from ..scenarios.base import ScenarioResult
 from .loop import HarnessError, Loop, LoopOptions
-from .results import SCENARIO_METRICS, timing_metrics
+from .results import timing_metrics
 
 __all__ = ["HarnessError", "Loop", "LoopOptions", "RunRecord", "run_once", "run_scenario"]
 
@@ -123,7 +123,7 @@ def run_scenario(
     ``latency_p50_ms``, ``latency_p99_ms``, ``latency_max_ms``,
     ``missed_ticks`` and ``bag``.
     """
-    if name not in _RUNNERS or name not in SCENARIO_METRICS:
+    if name not in _RUNNERS:
         raise HarnessError(f"scenario {name!r} has no ROS wiring; wired: {sorted(_RUNNERS)}")
     secs = float(seconds) if seconds is not None else DEFAULT_SECONDS[name]
     opts = LoopOptions(

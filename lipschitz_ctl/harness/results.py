@@ -178,5 +178,3 @@ def flexible_link_metrics(loop: Loop, cfg: Mapping[str, Any]) -> dict[str, Any]:
     tr = flexible_link_trajectory(loop)
     return {"output_feedback": trajectory_metrics(tr, float(get(cfg, "sim.settle_fraction")))}
 
-
-SCENARIO_METRICS = {"megatorque": megatorque_metrics, "flexible-link": flexible_link_metrics}
