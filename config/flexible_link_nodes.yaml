@@ -8,11 +8,17 @@
 plant:
   ros__parameters:
     rate_hz: 0.0                # 0 = 1 / sim.dt = 1 kHz
-    watchdog_periods: 5
+    command_hold_s: 0.02        # see megatorque_nodes.yaml
+    command_ramp_s: 0.05
+    restart_ramp_s: 0.1
+    command_max_age_s: 0.02
+    command_publishers: 1
+    refuse_multiple_publishers: true
     lockstep_timeout_s: 0.5
     duration_s: 0.0
     publish_truth: true
-    start_subscribers: 2        # observer, controller
+    start_nodes: [observer, controller]  # start once these are up with all their inputs
+    start_delay_s: 0.3
     startup_timeout_s: 10.0
 observer:
   ros__parameters:

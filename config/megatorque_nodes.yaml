@@ -9,11 +9,17 @@
 plant:
   ros__parameters:
     rate_hz: 0.0                # 0 = 1 / drive.control_period = 500 Hz
-    watchdog_periods: 5         # zero torque after 5 periods without a valid command
+    command_hold_s: 0.02        # without a valid command: hold the last effort 20 ms (10 periods) ...
+    command_ramp_s: 0.05        # ... then ramp it to zero over 50 ms (the hold's end is a watchdog trip)
+    restart_ramp_s: 0.1         # after a trip, returning commands reach full effort in >= 0.1 s (slew limit)
+    command_max_age_s: 0.02     # a late command (for an earlier sample) is still applied if <= 20 ms old
+    command_publishers: 1       # more publishers on /joint_commands: ERROR ...
+    refuse_multiple_publishers: true  # ... and every command refused while they persist
     lockstep_timeout_s: 0.5     # lockstep: advance with the watchdog after this wall time
     duration_s: 0.0             # 0 = run until shut down
     publish_truth: true
-    start_subscribers: 3        # observer, estimator, controller
+    start_nodes: [observer, estimator, controller]  # start once these are up with all their inputs
+    start_delay_s: 0.3          # ... and give the last DDS matches this long
     startup_timeout_s: 10.0
     # Drive velocity trip. The rated maximum is 3 rev/s (18.85 rad/s), but the thesis's own
     # experiment spins the elbow at "around 20 rad/s" with 4 N m (3.2 rev/s; our simulation peaks

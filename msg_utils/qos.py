@@ -7,6 +7,8 @@
   topic in lockstep, where a lost message would break determinism.
 - ``clock``: what rclpy's TimeSource subscribes ``/clock`` with.
 - ``diagnostics``: reliable, keep last.
+- ``latched``: reliable, transient local, keep last 1 — ``/plant/origin``, so
+  that a node (re)started mid-run still receives the experiment's origin.
 """
 
 from __future__ import annotations
@@ -44,6 +46,14 @@ def sensor_profile(depth: int = TICK_DEPTH) -> QoSProfile:
 def reliable_profile(depth: int = TICK_DEPTH) -> QoSProfile:
     """Reliable, keep last."""
     return profile("reliable", depth)
+
+
+def latched_profile() -> QoSProfile:
+    """Reliable, transient local, keep last 1: the last message reaches late joiners."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def clock_profile() -> QoSProfile:
@@ -86,6 +96,8 @@ def to_bag_qos(qos: object) -> object:
 
 #: Per-tick topics that use sensor-data QoS in real time (reliable in lockstep).
 SENSOR_TOPICS = ("/joint_states", "/plant/ground_truth", "/observer/state", "/estimator/estimate")
+#: Topics whose last message must reach late joiners (transient local).
+LATCHED_TOPICS = ("/plant/origin",)
 
 
 def topic_qos(topic: str, mode: str, *, depth: int = TICK_DEPTH) -> QoSProfile:
@@ -98,6 +110,8 @@ def topic_qos(topic: str, mode: str, *, depth: int = TICK_DEPTH) -> QoSProfile:
     """
     if mode not in ("realtime", "lockstep"):
         raise ValueError(f"mode must be 'realtime' or 'lockstep', got {mode!r}")
+    if topic in LATCHED_TOPICS:
+        return latched_profile()
     if mode == "realtime" and topic in SENSOR_TOPICS:
         return sensor_profile(depth)
     return reliable_profile(depth)

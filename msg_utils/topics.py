@@ -9,11 +9,14 @@ OBSERVER_STATE = "/observer/state"
 ESTIMATE = "/estimator/estimate"
 DIAGNOSTICS = "/diagnostics"
 CLOCK = "/clock"
+#: The experiment's time origin and epoch (std_msgs/Header: stamp = t0, frame_id = epoch id), latched.
+ORIGIN = "/plant/origin"
 
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
 ARRAY_TYPE = "std_msgs/msg/Float64MultiArray"
 DIAGNOSTIC_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+HEADER_TYPE = "std_msgs/msg/Header"
 
 #: topic -> ROS 2 message type name of every topic of a run.
 TOPIC_TYPES: dict[str, str] = {
@@ -24,6 +27,7 @@ TOPIC_TYPES: dict[str, str] = {
     ESTIMATE: ARRAY_TYPE,
     DIAGNOSTICS: DIAGNOSTIC_TYPE,
     CLOCK: CLOCK_TYPE,
+    ORIGIN: HEADER_TYPE,
 }
 
 

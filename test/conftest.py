@@ -23,7 +23,11 @@ def repo() -> Path:
 # --- DDS isolation for every ROS test in this run (read by rmw when a Context is initialised).
 import os  # noqa: E402
 
-os.environ["ROS_DOMAIN_ID"] = str(10 + os.getpid() % 90)
+from lipschitz_ctl.harness.ros_env import reserve_domain_id  # noqa: E402
+
+# a domain no other run on this machine holds (flock-reserved for this pytest process; child
+# processes started by the tests inherit it through the environment)
+os.environ["ROS_DOMAIN_ID"] = str(reserve_domain_id())
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")

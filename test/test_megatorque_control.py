@@ -423,7 +423,7 @@ def test_velocity_observer_run_rejects_bad_input() -> None:
         obs.run(t, np.array([[0.0, 0.0], [np.inf, 0.0], [0.0, 0.0]]), tau, [1, 1, 1])
     with pytest.raises(ValidationError, match=r"non-decreasing, got t\[2\]"):
         obs.run(np.array([0.0, 0.004, 0.002]), q, tau, [1, 1, 1])
-    with pytest.raises(ValidationError, match=r"periods must be >= 1, got periods\[1\] = 0"):
+    with pytest.raises(ValidationError, match=r"periods must be in 1..10000, got periods\[1\] = 0"):
         obs.run(t, q, tau, [1, 0, 1])
     np.testing.assert_array_equal(obs.x, CFG["sim"]["x0"])
     assert obs.run(t, q, tau, [0, 1, 1]).shape == (3, 4)  # the first sample's count is not used

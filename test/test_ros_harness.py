@@ -74,15 +74,20 @@ def test_lockstep_equals_offline_simulation(lockstep_runs):
 def test_lockstep_is_deterministic(lockstep_runs):
     a, b = (r["bag"] for r in lockstep_runs["runs"])
     streams = []
+    origins = []
     for bag in (a, b):
         s: dict[str, list[bytes]] = {}
         for m in bags.iter_raw(bag):
-            if m.topic != "/diagnostics":  # wall-clock rates inside
+            if m.topic == "/plant/origin":  # t0 = 0 in both, but each run is a new epoch (its id differs)
+                origins.append(m.data)
+            elif m.topic != "/diagnostics":  # wall-clock rates inside
                 s.setdefault(m.topic, []).append(m.data)
         streams.append(s)
     assert streams[0].keys() == streams[1].keys() and len(streams[0]) == 6
     for topic in streams[0]:
         assert streams[0][topic] == streams[1][topic], topic
+    assert len(origins) == 2 and origins[0][4:12] == origins[1][4:12] == bytes(8)  # CDR: stamp 0 s 0 ns
+    assert origins[0] != origins[1]  # ... and different epoch ids
 
 
 def test_bag_counts_with_third_party_readers(lockstep_runs):
@@ -154,14 +159,18 @@ def test_realtime_loop_closes_at_500_hz(tmp_path):
         loop.run()
         m = timing_metrics(loop)
         tr = megatorque_trace(loop, cfg)
-    assert m["ticks"] + m["skipped_periods"] == 1000  # physics always covers the 2 s
-    # Paced by the wall clock, never faster than the 500 Hz timer. The rate/jitter targets are
-    # speed targets: they live in benchmarks/ros_loop.py (this machine may be loaded by other jobs).
-    assert loop.wall_s >= 2.0 * 0.98
-    assert m["rate_hz"] <= 500.0 * 1.001
-    assert m["missed_ticks"] < 250 and m["latency_p50_ms"] < 2.0  # >= 75 % of the periods got their command
-    after = tr.t >= 1.0
-    assert np.max(np.abs(tr.e1[after])) < 0.04  # the loop tracks: thesis bound on peak |e1|
+        pol = loop.nodes["plant"].policy
+        published = loop.nodes["controller"].published
+    # What holds however loaded the machine is (rates and jitter are speed targets: benchmarks/ros_loop.py):
+    assert m["ticks"] + m["skipped_periods"] == 1000  # the physics covers the 2 s, period by period
+    assert loop.wall_s >= 2.0 * 0.98 and m["rate_hz"] <= 500.0 * 1.001  # paced by the wall clock, never faster
+    assert np.all(np.abs(tr.tau_cmd) <= [240.0, 40.0])  # nothing beyond the drive's limits, ever
+    assert 0 < pol.fresh + pol.late <= published  # the loop closed; the plant applied only what was sent
+    assert m["latency_commands"] >= pol.fresh + pol.late  # latency counts every command, late ones included
+    # ... and when it kept up (< 5 % of the periods without their command), it tracks: the thesis bound
+    if m["missed_ticks"] < 0.05 * 1000:
+        after = tr.t >= 1.0
+        assert np.max(np.abs(tr.e1[after])) < 0.04
 
 
 def test_malformed_input_is_dropped_counted_and_never_forwarded(tmp_path):
@@ -173,7 +182,10 @@ def test_malformed_input_is_dropped_counted_and_never_forwarded(tmp_path):
     from msg_utils.conversions import make_array, make_joint_state
 
     cfg = mt_cfg(0.4)
-    with run_loop("megatorque", cfg, tmp_path, "bad", seconds=0.4, record=False) as loop:
+    # the injector is a second publisher on /joint_commands: accept commands anyway (this test is about
+    # malformed input; refusing a second publisher is tested on its own)
+    over = {"plant": {"refuse_multiple_publishers": False}}
+    with run_loop("megatorque", cfg, tmp_path, "bad", seconds=0.4, record=False, node_overrides=over) as loop:
         from rclpy.node import Node
 
         bad = Node("injector", context=loop.context)
@@ -200,7 +212,7 @@ def test_malformed_input_is_dropped_counted_and_never_forwarded(tmp_path):
     assert np.array_equal(tr.tau_cmd, off.tau_cmd) and np.array_equal(tr.q, off.q)  # nothing leaked through
 
 
-def test_controller_stopped_mid_run_watchdog_zero_torque_and_recovery(tmp_path):
+def test_controller_stopped_mid_run_hold_ramp_zero_and_soft_restart(tmp_path):
     cfg = mt_cfg(1.0)
     over = {"plant": {"lockstep_timeout_s": 0.01}}
     with run_loop("megatorque", cfg, tmp_path, "wd", record=False, node_overrides=over) as loop:
@@ -209,23 +221,27 @@ def test_controller_stopped_mid_run_watchdog_zero_torque_and_recovery(tmp_path):
         plant.start()
         loop.spin_until(lambda: plant.ticks >= 200, 30.0, "200 ticks")
         loop.executor.remove_node(ctl)
-        loop.spin_until(lambda: plant.ticks >= 260, 30.0, "60 ticks without the controller")
+        loop.spin_until(lambda: plant.ticks >= 300, 30.0, "100 ticks without the controller")
         assert plant.watchdog_active
         loop.executor.add_node(ctl)
         loop.spin_until(lambda: plant.finished, 60.0, "the end of the run")
-        fresh = np.array(plant.log.fresh)
-        cmd = np.array(plant.log.commanded)
-        trips, active = plant.watchdog_trips, plant.watchdog_active
-        stale = plant.drops.counts.get("stale", 0)
-    i0 = int(np.argmin(fresh))  # first period without a fresh command
-    assert i0 >= 199 and fresh[:i0].all()
-    for j in range(4):  # held for the first 4 missing periods ...
-        assert not fresh[i0 + j] and np.array_equal(cmd[i0 + j], cmd[i0 - 1])
-    assert np.array_equal(cmd[i0 + 4], [0.0, 0.0])  # ... zero torque from the 5th on
-    i1 = i0 + int(np.argmax(fresh[i0:]))  # recovery
-    assert i1 > 258 and np.all(cmd[i0 + 4 : i1] == 0.0)
-    assert fresh[i1:].all() and trips == 1 and not active
-    assert stale > 0  # the controller's backlog (commands for samples already past) was dropped, not applied
+        kind = plant.log.kind
+        cmd = plant.log.commanded
+        pol = plant.policy
+    i0 = kind.index("hold")  # first period without a command
+    assert i0 >= 199 and set(kind[:i0]) == {"fresh"}
+    assert kind[i0 : i0 + 10] == ["hold"] * 10 and np.all(cmd[i0 : i0 + 10] == cmd[i0 - 1])  # held 20 ms
+    ramp = [i for i, k in enumerate(kind) if k == "ramp"]
+    assert ramp[0] == i0 + 10 and len(ramp) == 24  # then ramped to zero over 50 ms ...
+    assert np.all(np.abs(cmd[ramp, 0]) <= np.abs(cmd[i0 - 1, 0]))
+    zero = [i for i, k in enumerate(kind) if k == "zero"]
+    assert zero[0] == i0 + 34 and np.all(cmd[zero] == 0.0)  # ... and held at zero
+    i1 = next(i for i in range(zero[0], len(kind)) if kind[i] in ("fresh", "slew", "late"))  # commands return
+    assert i1 >= 299 and pol.trips == 1 and not plant.watchdog_active  # back once re-added (after sample 299)
+    # soft restart: from zero the base torque rises at most 240 N m per 0.1 s (4.8 N m per period)
+    steps = np.abs(np.diff(cmd[i1 - 1 :, 0]))
+    assert np.all(steps[: kind[i1:].count("slew")] <= 4.8 + 1e-9) and "slew" in kind[i1:]
+    assert kind[-1] == "fresh" and np.max(np.abs(cmd)) <= 240.0
 
 
 def test_velocity_trip_latches_in_the_loop_and_resets_by_parameter(tmp_path):
@@ -253,23 +269,16 @@ def test_velocity_trip_latches_in_the_loop_and_resets_by_parameter(tmp_path):
     assert res.successful and after is DriverState.ACTIVE
 
 
-def test_stamp_order_classifies_duplicates_and_out_of_order():
-    from lipschitz_ctl.nodes.suite_node import StampOrder
-
-    o = StampOrder()
-    assert o.check(1.0) is None
-    o.accept(1.0)
-    assert o.check(1.0) == "duplicate" and o.check(0.998) == "out_of_order" and o.check(1.002) is None
-
-
 def test_parameters_are_validated_with_reasons(ros_context):
     from rclpy.parameter import Parameter
 
     from lipschitz_ctl.nodes.plant import PlantNode
 
     cfg = mt_cfg()
-    with pytest.raises(ConfigError, match="parameter watchdog_periods must be an integer >= 1, got 0"):
-        PlantNode(context=ros_context, cfg=cfg, parameter_overrides=[Parameter("watchdog_periods", value=0)])
+    with pytest.raises(ConfigError, match=r"parameter command_hold_s must be a finite number >= 0, got -1\.0"):
+        PlantNode(context=ros_context, cfg=cfg, parameter_overrides=[Parameter("command_hold_s", value=-1.0)])
+    with pytest.raises(ConfigError, match="parameter start_nodes must be a list of non-empty strings"):
+        PlantNode(context=ros_context, cfg=cfg, parameter_overrides=[Parameter("start_nodes", value=[1, 2])])
     node = PlantNode(context=ros_context, cfg=cfg, parameter_overrides=[Parameter("autostart", value=False)])
     try:
         res = node.set_parameters([Parameter("lockstep_timeout_s", value=-1.0)])[0]

@@ -28,7 +28,6 @@ def colcon_env() -> dict[str, str]:
     env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(INSTALL), env.get("AMENT_PREFIX_PATH", "")]).strip(os.pathsep)
     site = INSTALL / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
     env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")]).strip(os.pathsep)
-    env["ROS_DOMAIN_ID"] = str(1 + (os.getpid() + 37) % 100)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("LIPSCHITZ_CTL_CONFIG_DIR", None)
     return env

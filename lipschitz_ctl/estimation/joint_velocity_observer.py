@@ -79,6 +79,9 @@ class JointVelocityObserver:
         Initial estimate [q1, q2, q̇1, q̇2].
     """
 
+    #: Largest number of periods one step may predict across (a longer gap is refused, see :meth:`restart`).
+    MAX_PERIODS = 10_000
+
     def __init__(self, params: Any | None, dt: float, bandwidth: float, x0: Any = (0.0, 0.0, 0.0, 0.0)) -> None:
         self.params = params
         self.dt = positive("dt", dt)
@@ -166,9 +169,26 @@ class JointVelocityObserver:
         tau = _pair("tau_applied", tau_applied)
         if not math.isfinite(t) or (self._t_last is not None and t < self._t_last):
             raise ValidationError(f"time must be finite and non-decreasing, got t = {t} after {self._t_last}")
-        if self._started and int(periods) < 1:
-            raise ValidationError(f"periods must be >= 1, got {periods}")
+        if self._started and not 1 <= int(periods) <= self.MAX_PERIODS:
+            raise ValidationError(f"periods must be in 1..{self.MAX_PERIODS} (a longer gap: restart()), got {periods}")
         return np.array(self._step_trusted(t, q[0], q[1], tau[0], tau[1], int(periods)))
+
+    def restart(self, t: float, q_measured: Any, qd_measured: Any) -> FloatArray:
+        """Start afresh at ``t`` from a measurement: x̂ = [q, q̇] (after a gap nothing else is known).
+
+        Raises
+        ------
+        ValidationError
+            Non-finite input or time going backwards (nothing changes then).
+        """
+        q = _pair("q_measured", q_measured)
+        v = _pair("qd_measured", qd_measured)
+        if not math.isfinite(t) or (self._t_last is not None and t < self._t_last):
+            raise ValidationError(f"time must be finite and non-decreasing, got t = {t} after {self._t_last}")
+        self._x = (q[0], q[1], v[0], v[1])
+        self._started = True
+        self._t_last = t
+        return np.array(self._x)
 
     def run(self, t: Any, q_measured: Any, tau_applied: Any, periods: Any) -> FloatArray:
         """:meth:`step` over N samples at once; row k of the result is ``step(t[k], q[k], tau[k], periods=periods[k])``.
@@ -199,9 +219,10 @@ class JointVelocityObserver:
             raise ValidationError(f"time must be finite and non-decreasing, got t[{k}] = {tv[k]}")
         per_i = per.astype(int)
         first = 0 if self._started else 1
-        if np.any(per_i[first:] < 1):
-            k = first + int(np.flatnonzero(per_i[first:] < 1)[0])
-            raise ValidationError(f"periods must be >= 1, got periods[{k}] = {per[k]}")
+        bad = (per_i[first:] < 1) | (per_i[first:] > self.MAX_PERIODS)
+        if np.any(bad):
+            k = first + int(np.flatnonzero(bad)[0])
+            raise ValidationError(f"periods must be in 1..{self.MAX_PERIODS}, got periods[{k}] = {per[k]}")
         step = self._step_trusted
         rows = [step(tk, a, b, c, d, m) for tk, (a, b), (c, d), m
                 in zip(tv.tolist(), q.tolist(), tau.tolist(), per_i.tolist())]

@@ -44,6 +44,8 @@ class LoopOptions:
     node_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     wall_timeout_s: float | None = None
     match_timeout_s: float = 15.0
+    #: The in-process logs keep the last this-many seconds of the run (bounded memory in long runs).
+    log_window_s: float = 600.0
 
 
 class Loop:
@@ -67,6 +69,10 @@ class Loop:
         self.wall_s = 0.0
 
     # ------------------------------------------------------------------ build / teardown
+    def log_capacity(self) -> int:
+        """Rows the in-process logs keep: the whole run, or its last ``log_window_s``."""
+        return int(min(self.opts.seconds, self.opts.log_window_s) / self.wiring.dt) + 2
+
     def _params(self, node: str, extra: Mapping[str, Any]) -> list[Any]:
         base = dict(extra)
         base.update(self.opts.node_overrides.get(node, {}))
@@ -81,17 +87,18 @@ class Loop:
             lock = self.opts.mode == "lockstep"
             common = {"mode": self.opts.mode, "use_sim_time": lock, "scenario": self.scenario}
             kw = {"context": self.context, "cfg": self.cfg}
+            cap = self.log_capacity()
             self.nodes["plant"] = PlantNode(
-                **kw, parameter_overrides=self._params(
+                **kw, log_capacity=cap, parameter_overrides=self._params(
                     "plant", {**common, "duration_s": float(self.opts.seconds), "autostart": False}
                 )
             )
             self.nodes["observer"] = ObserverNode(
-                **kw, keep_log=True, parameter_overrides=self._params("observer", common)
+                **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("observer", common)
             )
             if self.wiring.has_estimator:
                 self.nodes["estimator"] = EstimatorNode(
-                    **kw, keep_log=True, parameter_overrides=self._params("estimator", common)
+                    **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("estimator", common)
                 )
             self.nodes["controller"] = ControllerNode(**kw, parameter_overrides=self._params("controller", common))
             if self.opts.record:
@@ -153,6 +160,7 @@ class Loop:
         state_subs = 1 + (1 if "estimator" in n else 0) + 1 + rec  # observer, estimator, controller, recorder
         links = [
             ("plant /joint_states", n["plant"].pub_state, state_subs),
+            ("plant /plant/origin", n["plant"].pub_origin, state_subs),
             ("plant /plant/ground_truth", n["plant"].pub_truth, rec),
             ("controller /joint_commands", n["controller"].pub, 1 + rec),
             ("observer /observer/state", n["observer"].pub,
@@ -239,6 +247,7 @@ class Loop:
             "/joint_commands": n["controller"].published,
             "/observer/state": n["observer"].published,
             "/plant/ground_truth": plant.ticks if plant.truth_labels else 0,
+            "/plant/origin": 1 if plant.origin_stamp is not None else 0,
             "/diagnostics": sum(node.health.published for node in n.values() if hasattr(node, "health")),
         }
         if plant.pub_clock is not None:

@@ -18,28 +18,38 @@ from ..config import get
 from .loop import Loop
 
 
-def _percentile_ms(values: list[float], q: float) -> float | None:
-    return float(np.percentile(np.asarray(values) * 1e3, q)) if values else None
+def _ms(seconds: float | None) -> float | None:
+    return None if seconds is None else float(seconds * 1e3)
+
+
+def history(node: Any) -> dict[float, np.ndarray]:
+    """``{stamp: values}`` of what an estimator/observer node published (its kept log)."""
+    h = node.history
+    if not len(h):
+        return {}
+    return dict(zip(h.column("stamp").tolist(), h.column("values")))
 
 
 def timing_metrics(loop: Loop) -> dict[str, Any]:
     """rate_hz, tick_interval_p99_ms, latency_p50/p99/max_ms, missed_ticks and friends."""
     plant = loop.nodes["plant"]
     lg = plant.log
-    n = len(lg.stamp)
+    n = plant.ticks
     out: dict[str, Any] = {"mode": loop.opts.mode, "ticks": n, "wall_time_s": loop.wall_s}
-    fresh = np.asarray(lg.fresh, dtype=bool)
+    fresh = lg.fresh
     # a missed tick: the command for the sample before it was not there when the period ended
     # (+ whole periods the real-time timer fell behind, integrated without a new sample)
     out["missed_ticks"] = int(np.count_nonzero(~fresh)) + int(plant.skipped_periods)
     out["skipped_periods"] = int(plant.skipped_periods)
-    if loop.opts.mode == "realtime" and len(lg.tick_wall) > 1:
-        iv = np.diff(np.asarray(lg.tick_wall))
-        out["rate_hz"] = float((len(lg.tick_wall) - 1) / (lg.tick_wall[-1] - lg.tick_wall[0]))
+    out["logged_ticks"] = len(lg)
+    tick_wall = lg.tick_wall
+    if loop.opts.mode == "realtime" and len(tick_wall) > 1:
+        iv = np.diff(tick_wall)
+        out["rate_hz"] = float((len(tick_wall) - 1) / (tick_wall[-1] - tick_wall[0]))
         out["tick_interval_p50_ms"] = float(np.percentile(iv, 50) * 1e3)
         out["tick_interval_p99_ms"] = float(np.percentile(iv, 99) * 1e3)
         out["tick_interval_max_ms"] = float(np.max(iv) * 1e3)
-        late = np.asarray(lg.lateness)
+        late = lg.lateness
         out["tick_lateness_p99_ms"] = float(np.percentile(late, 99) * 1e3)
         out["ticks_late_by_more_than_one_period"] = int(np.count_nonzero(late > plant.period))
     else:
@@ -47,11 +57,16 @@ def timing_metrics(loop: Loop) -> dict[str, Any]:
         out["tick_interval_p99_ms"] = plant.period * 1e3
         out["lockstep_cycles_per_s"] = float(n / loop.wall_s) if loop.wall_s > 0 else None
         out["lockstep_timeouts"] = plant.lockstep_timeouts
-    out["latency_p50_ms"] = _percentile_ms(lg.latency, 50)
-    out["latency_p99_ms"] = _percentile_ms(lg.latency, 99)
-    out["latency_max_ms"] = float(np.max(lg.latency) * 1e3) if lg.latency else None
-    out["watchdog_trips"] = plant.watchdog_trips
-    out["late_commands"] = plant.late_commands
+    # every command that answered a published sample, late ones included (1-us histogram)
+    out["latency_p50_ms"] = _ms(plant.latency.percentile(50))
+    out["latency_p99_ms"] = _ms(plant.latency.percentile(99))
+    out["latency_max_ms"] = _ms(plant.latency.max) if plant.latency.count else None
+    out["latency_commands"] = plant.latency.count
+    pol = plant.policy
+    out["watchdog_trips"] = pol.trips
+    out["late_commands"] = pol.late
+    out["held_periods"] = pol.held_periods
+    out["saturated_commands"] = pol.saturated
     out["drive_state"] = plant.driver.state.value
     out["dropped"] = {name: dict(node.drops.counts) for name, node in loop.nodes.items() if hasattr(node, "drops")}
     if "recorder" in loop.nodes:
@@ -69,9 +84,10 @@ def megatorque_trace(loop: Loop, cfg: Mapping[str, Any]) -> Any:
 
     plant = loop.nodes["plant"]
     lg = plant.log
-    n = len(lg.stamp)
+    stamps = lg.stamp
+    n = len(stamps)
     labels = list(plant.truth_labels or ())
-    truth = np.asarray(lg.truth, dtype=float)
+    truth = lg.truth
     col = {name: i for i, name in enumerate(labels)}
     q = truth[:, [col["q[0]"], col["q[1]"]]]
     qd = truth[:, [col["qd[0]"], col["qd[1]"]]]
@@ -84,9 +100,9 @@ def megatorque_trace(loop: Loop, cfg: Mapping[str, Any]) -> Any:
     traj = DesiredTrajectory.from_config(cfg)
     th = ts = None
     est = loop.nodes.get("estimator")
-    if est is not None and est.history:
-        by_stamp = dict(est.history)
-        vals = np.array([by_stamp[s] for s in lg.stamp if s in by_stamp])
+    if est is not None and len(est.history):
+        by_stamp = history(est)
+        vals = np.array([by_stamp[s] for s in stamps.tolist() if s in by_stamp])
         if len(vals) == n:
             th, ts = vals[:, 0:6], vals[:, 6:10]
     return ClosedLoopTrace(
@@ -110,13 +126,14 @@ def observer_velocity_errors(loop: Loop) -> dict[str, Any]:
     plant = loop.nodes["plant"]
     obs = loop.nodes["observer"]
     labels = list(plant.truth_labels or ())
-    if "qd[0]" not in labels or not obs.history:
+    if "qd[0]" not in labels or not len(obs.history):
         return {}
-    truth = np.asarray(plant.log.truth, dtype=float)
+    truth = plant.log.truth
     qd_true = truth[:, [labels.index("qd[0]"), labels.index("qd[1]")]]
-    by_stamp = dict(obs.history)
-    idx = [i for i, s in enumerate(plant.log.stamp) if s in by_stamp]
-    qd_obs = np.array([by_stamp[plant.log.stamp[i]][2:4] for i in idx])
+    by_stamp = history(obs)
+    stamps = plant.log.stamp.tolist()
+    idx = [i for i, s in enumerate(stamps) if s in by_stamp]
+    qd_obs = np.array([by_stamp[stamps[i]][2:4] for i in idx])
     qd_drive = np.asarray(plant.log.velocity, dtype=float)[idx]
     skip = round(0.1 / plant.dt)
     e_obs = qd_obs[skip:] - qd_true[idx][skip:]
@@ -160,9 +177,9 @@ def flexible_link_trajectory(loop: Loop) -> Any:
 
     plant = loop.nodes["plant"]
     lg = plant.log
-    n = len(lg.stamp)
-    by_stamp = dict(loop.nodes["observer"].history)
-    x_hat = np.array([by_stamp.get(s, np.full(4, np.nan)) for s in lg.stamp])
+    n = len(lg)
+    by_stamp = history(loop.nodes["observer"])
+    x_hat = np.array([by_stamp.get(s, np.full(4, np.nan)) for s in lg.stamp.tolist()])
     return Trajectory(
         t=np.asarray(lg.tick, dtype=float) * plant.dt,
         x=np.asarray(lg.truth, dtype=float),

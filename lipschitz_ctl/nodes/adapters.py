@@ -11,6 +11,7 @@ Scenarios wired here: ``megatorque`` (Sec. 5.2.3) and ``flexible-link``
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -42,6 +43,7 @@ class ScenarioWiring:
     dt: float
     has_estimator: bool
     controller_inputs: tuple[str, ...]  # among "joint_states", "estimate", "observer"
+    effort_limits: tuple[float, ...]  # the drive's saturation per joint (inf: none)
 
 
 def wiring(scenario: str, cfg: Mapping[str, Any], *, law: str = "") -> ScenarioWiring:
@@ -51,9 +53,10 @@ def wiring(scenario: str, cfg: Mapping[str, Any], *, law: str = "") -> ScenarioW
         dt = float(get(cfg, "drive.control_period"))
         law = controller_law(scenario, law)
         inputs = ("joint_states", "estimate") if law == "adaptive" else ("joint_states",)
-        return ScenarioWiring(scenario, ("base", "elbow"), dt, True, inputs)
+        limits = tuple(float(v) for v in get(cfg, "arm.tau_max"))
+        return ScenarioWiring(scenario, ("base", "elbow"), dt, True, inputs, limits)
     dt = float(get(cfg, "sim.dt"))
-    return ScenarioWiring(scenario, ("motor",), dt, False, ("observer",))
+    return ScenarioWiring(scenario, ("motor",), dt, False, ("observer",), (math.inf,))
 
 
 #: Control laws per scenario; the first is the default (controller parameter ``law`` = "").
@@ -109,7 +112,7 @@ def make_driver(scenario: str, cfg: Mapping[str, Any], *, velocity_trip_rev_s: f
         joint_names=("motor",),
         position_rows=[0],
         velocity_rows=[1],
-        effort_limits=[np.inf],
+        effort_limits=[math.inf],
         dt=float(get(cfg, "sim.dt")),
         substeps=int(get(cfg, "sim.plant_substeps")),
         state_labels=STATE_NAMES,
@@ -221,6 +224,10 @@ def periods_between(t_prev: float | None, t: float, dt: float) -> int:
     return max(1, round((t - t_prev) / dt))
 
 
+#: Default cap on the periods an observer integrates across a gap (0.1 s at 500 Hz); beyond it, it re-anchors.
+MAX_GAP_PERIODS = 50
+
+
 @dataclass
 class FlexibleLinkObserver:
     """Observer (2.50) fed from the joint states alone.
@@ -228,50 +235,74 @@ class FlexibleLinkObserver:
     Sample k carries y_k and, in its effort field, the input u_{k−1} that was
     applied over [t_{k−1}, t_k]; so at sample k the observer advances x̂ over
     that interval with (y_{k−1}, u_{k−1}) held — exactly the order of the
-    offline loop — and publishes x̂(t_k).
+    offline loop — and publishes x̂(t_k). Across a gap of more than
+    ``max_periods`` periods it does not integrate (the held input is unknown
+    over the gap and the loop would be unbounded): it re-anchors x̂ on the
+    measurement, x̂ ← x̂ + C⁺(y − C x̂), and counts a reset.
     """
 
     inner: Any
     labels: tuple[str, ...]
+    max_periods: int = MAX_GAP_PERIODS
+    resets: int = 0
     _prev: tuple[float, FloatArray] | None = None
 
     def step(self, t: float, dt: float, sample: JointSample) -> FloatArray:
         y = np.concatenate([sample.position, sample.velocity])
         if self._prev is not None:
             t_prev, y_prev = self._prev  # advance over [t_prev, t_prev + n dt) in nominal periods
-            for i in range(periods_between(t_prev, t, dt)):
-                self.inner.step(t_prev + i * dt, dt, y_prev, sample.effort)
+            n = periods_between(t_prev, t, dt)
+            if n > self.max_periods:
+                C = self.inner.C
+                x = self.inner.x_hat
+                self.inner.x_hat = x + np.linalg.pinv(C) @ (y - C @ x)
+                self.resets += 1
+            else:
+                for i in range(n):
+                    self.inner.step(t_prev + i * dt, dt, y_prev, sample.effort)
         self._prev = (t, y)
         return np.asarray(self.inner.x_hat, dtype=float).copy()
 
 
 @dataclass
 class ArmVelocityObserver:
-    """Joint-velocity observer of the arm (:mod:`lipschitz_ctl.estimation.joint_velocity_observer`)."""
+    """Joint-velocity observer of the arm (:mod:`lipschitz_ctl.estimation.joint_velocity_observer`).
+
+    Across a gap of more than ``max_periods`` periods it restarts from the sample (positions and
+    the drive's velocities) instead of predicting over the gap, and counts a reset.
+    """
 
     inner: Any
     labels: tuple[str, ...] = ("q_hat[0]", "q_hat[1]", "qd_hat[0]", "qd_hat[1]")
+    max_periods: int = MAX_GAP_PERIODS
+    resets: int = 0
     _t_prev: float | None = None
 
     def step(self, t: float, dt: float, sample: JointSample) -> FloatArray:
         n = periods_between(self._t_prev, t, dt)
         self._t_prev = t
+        if n > self.max_periods:
+            self.resets += 1
+            return np.asarray(self.inner.restart(t, sample.position, sample.velocity), dtype=float)
         return np.asarray(self.inner.step(t, sample.position, sample.effort, periods=n), dtype=float)
 
 
-def make_observer(scenario: str, cfg: Mapping[str, Any]) -> Observer:
-    """The scenario's state observer."""
+def make_observer(scenario: str, cfg: Mapping[str, Any], *, max_periods: int = MAX_GAP_PERIODS,
+                  bandwidth: float = 60.0, use_model: bool = True) -> Observer:
+    """The scenario's state observer (``max_periods``: the gap beyond which it re-anchors; arm:
+    corrector ``bandwidth`` [rad/s] and whether it predicts with the model)."""
     _check(scenario)
     if scenario == MEGATORQUE:
         from ..estimation.joint_velocity_observer import JointVelocityObserver
 
-        return ArmVelocityObserver(JointVelocityObserver.from_config(cfg))
+        return ArmVelocityObserver(JointVelocityObserver.from_config(cfg, bandwidth=bandwidth, use_model=use_model),
+                                   max_periods=max_periods)
     from ..models.flexible_link import STATE_NAMES
     from ..scenarios.flexible_link import build_design, make_controller
 
     x_hat0 = np.asarray(get(cfg, "sim.xhat0"), dtype=float)
     ctl = make_controller(build_design(cfg), x_hat0)
-    return FlexibleLinkObserver(ctl.observer, tuple(f"{n}_hat" for n in STATE_NAMES))
+    return FlexibleLinkObserver(ctl.observer, tuple(f"{n}_hat" for n in STATE_NAMES), max_periods=max_periods)
 
 
 # ------------------------------------------------------------------------- controller

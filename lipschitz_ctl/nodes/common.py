@@ -26,6 +26,8 @@ class ParamSpec:
     description: str
     validate: Validator | None = None
     read_only: bool = False
+    #: Declare without a fixed type (lists whose default is empty: rclpy would type [] as a byte array).
+    dynamic_typing: bool = False
 
 
 def one_of(*choices: str) -> Validator:
@@ -59,6 +61,21 @@ def non_negative_int(v: Any) -> str | None:
     return None
 
 
+def string_list(v: Any) -> str | None:
+    if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) and x for x in v):
+        return f"must be a list of non-empty strings, got {v!r}"
+    return None
+
+
+def limit_list(v: Any) -> str | None:
+    """A list of effort limits: numbers > 0 (``.inf`` for none); empty = the scenario's."""
+    if not isinstance(v, (list, tuple)) or not all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in v
+    ):
+        return f"must be a list of numbers > 0 (.inf for no limit), got {v!r}"
+    return None
+
+
 def declare_validated(node: Any, specs: Sequence[ParamSpec]) -> dict[str, Any]:
     """Declare ``specs`` on ``node``, validate the initial values, and validate every later set.
 
@@ -75,7 +92,8 @@ def declare_validated(node: Any, specs: Sequence[ParamSpec]) -> dict[str, Any]:
     by_name = {s.name: s for s in specs}
     values: dict[str, Any] = {}
     for s in specs:
-        desc = ParameterDescriptor(description=s.description, read_only=s.read_only)
+        desc = ParameterDescriptor(description=s.description, read_only=s.read_only,
+                                   dynamic_typing=s.dynamic_typing)
         p = node.declare_parameter(s.name, s.default, desc)
         v = p.value
         if s.validate is not None:
@@ -119,53 +137,36 @@ class DropCounter:
         return sum(self.counts.values())
 
 
-@dataclass
-class RateMeter:
-    """Counts events and measures their rate over wall time."""
-
-    count: int = 0
-    first: float | None = None
-    last: float | None = None
-
-    def tick(self) -> None:
-        now = time.perf_counter()
-        if self.first is None:
-            self.first = now
-        self.last = now
-        self.count += 1
-
-    @property
-    def rate_hz(self) -> float:
-        if self.count < 2 or self.first is None or self.last is None or self.last <= self.first:
-            return 0.0
-        return (self.count - 1) / (self.last - self.first)
-
-
 class Health:
     """Publishes a node's health on ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``).
 
-    ``values()`` is called at each publication and must return a flat mapping
-    of numbers/strings; ``level()`` returns 0 (OK), 1 (WARN) or 2 (ERROR)
-    with a message.
+    ``values()`` returns a flat mapping of numbers/strings; ``status()`` the
+    node's :class:`~lipschitz_ctl.runtime.health.Status` (level OK/WARN/ERROR/STALE,
+    message, the numbers behind it), judged afresh at every publication. The
+    timer runs on the steady clock: a node whose sim-time clock stopped (the plant
+    died in lockstep) still reports, and reports STALE.
     """
 
     def __init__(
         self,
         node: Any,
         values: Callable[[], Mapping[str, Any]],
-        level: Callable[[], tuple[int, str]],
+        status: Callable[[], Any],
         *,
         period_s: float,
         qos: Any,
     ) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.clock import Clock, ClockType
 
         self.node = node
         self._values = values
-        self._level = level
+        self._status = status
         self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.published = 0
-        self.timer = node.create_timer(period_s, self.publish) if period_s > 0 else None
+        self.last_level = 0
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.timer = node.create_timer(period_s, self.publish, clock=steady) if period_s > 0 else None
 
     def message(self) -> Any:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -173,12 +174,15 @@ class Health:
         arr = DiagnosticArray()
         arr.header.stamp = self.node.get_clock().now().to_msg()
         st = DiagnosticStatus()
-        lvl, text = self._level()
-        st.level = bytes([lvl])
+        status = self._status()
+        self.last_level = int(status.level)
+        st.level = bytes([status.level])
         st.name = f"lipschitz_ctl: {self.node.get_name()}"
         st.hardware_id = self.node.get_name()
-        st.message = text
-        st.values = [KeyValue(key=str(k), value=_fmt(v)) for k, v in self._values().items()]
+        st.message = status.message
+        values = dict(self._values())
+        values.update(status.values)
+        st.values = [KeyValue(key=str(k), value=_fmt(v)) for k, v in values.items()]
         arr.status = [st]
         return arr
 

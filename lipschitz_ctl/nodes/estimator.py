@@ -19,6 +19,7 @@ from msg_utils.conversions import JointSample, make_array
 from msg_utils.topics import ESTIMATE
 
 from ..errors import ConfigError, ValidationError
+from ..runtime.ring import RingTable
 from .adapters import ESTIMATOR_METHODS, make_estimator
 from .common import ParamSpec, one_of
 from .sample_consumer import SampleConsumer
@@ -30,23 +31,32 @@ ESTIMATOR_PARAMS = (
 
 
 class EstimatorNode(SampleConsumer):
-    """Runs the scenario's estimator ``step()`` once per joint state."""
+    """Runs the scenario's estimator ``step()`` once per joint state.
+
+    ``keep_log`` keeps the last ``log_capacity`` published estimates (the in-process harness reads them).
+    """
 
     def __init__(self, *, cfg: Mapping[str, Any] | None = None, node_name: str = "estimator",
-                 keep_log: bool = False, **kwargs: Any) -> None:
+                 keep_log: bool = False, log_capacity: int = 60_000, **kwargs: Any) -> None:
         from std_msgs.msg import Float64MultiArray
 
         super().__init__(node_name, cfg=cfg, extra_params=ESTIMATOR_PARAMS, **kwargs)
         self.method = str(self.p["method"])
-        est = make_estimator(self.scenario, self.cfg, self.method)
-        if est is None:
-            raise ConfigError(f"scenario {self.scenario!r} has no parameter estimator")
-        self.estimator = est
+        self.estimator = self._make()
         self.pub = self.create_publisher(Float64MultiArray, ESTIMATE, self.qos(ESTIMATE))
         self.published = 0
         self.keep_log = keep_log
-        self.history: list[tuple[float, Any]] = []  # (stamp, values) when keep_log (harness runs)
+        self.history = RingTable([("stamp", 1), ("values", len(self.estimator.labels))], max(1, log_capacity))
         self.rejected = 0
+
+    def _make(self) -> Any:
+        est = make_estimator(self.scenario, self.cfg, self.method)
+        if est is None:
+            raise ConfigError(f"scenario {self.scenario!r} has no parameter estimator")
+        return est
+
+    def on_new_epoch(self) -> None:
+        self.estimator = self._make()
 
     def on_sample(self, t: float, sample: JointSample) -> None:
         try:
@@ -58,4 +68,4 @@ class EstimatorNode(SampleConsumer):
         self.pub.publish(make_array(self.estimator.labels, values, sample.stamp))
         self.published += 1
         if self.keep_log:
-            self.history.append((sample.stamp, values))
+            self.history.append([sample.stamp, *values.tolist()])

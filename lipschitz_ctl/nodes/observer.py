@@ -16,40 +16,45 @@ from msg_utils.conversions import JointSample, make_array
 from msg_utils.topics import OBSERVER_STATE
 
 from ..errors import ValidationError
-from .adapters import MEGATORQUE, make_observer
-from .common import ParamSpec, positive_number
+from ..runtime.ring import RingTable
+from .adapters import make_observer
+from .common import ParamSpec, positive_int, positive_number
 from .sample_consumer import SampleConsumer
 
 OBSERVER_PARAMS = (
     ParamSpec("velocity_bandwidth", 60.0, "arm: corrector bandwidth of the velocity observer [rad/s]",
               positive_number, read_only=True),
     ParamSpec("use_model", True, "arm: predict with the arm model (else constant velocity)", read_only=True),
+    ParamSpec("max_gap_periods", 50, "across a longer gap between samples the observer re-anchors on the "
+              "measurement instead of integrating (counted as a reset)", positive_int, read_only=True),
 )
 
 
 class ObserverNode(SampleConsumer):
-    """Runs the scenario's observer ``step()`` once per joint state."""
+    """Runs the scenario's observer ``step()`` once per joint state.
+
+    ``keep_log`` keeps the last ``log_capacity`` published states (the in-process harness reads them).
+    """
 
     def __init__(self, *, cfg: Mapping[str, Any] | None = None, node_name: str = "observer",
-                 keep_log: bool = False, **kwargs: Any) -> None:
+                 keep_log: bool = False, log_capacity: int = 60_000, **kwargs: Any) -> None:
         from std_msgs.msg import Float64MultiArray
 
         super().__init__(node_name, cfg=cfg, extra_params=OBSERVER_PARAMS, **kwargs)
-        if self.scenario == MEGATORQUE:
-            from ..estimation.joint_velocity_observer import JointVelocityObserver
-            from .adapters import ArmVelocityObserver
-
-            self.observer: Any = ArmVelocityObserver(
-                JointVelocityObserver.from_config(
-                    self.cfg, bandwidth=float(self.p["velocity_bandwidth"]), use_model=bool(self.p["use_model"])
-                )
-            )
-        else:
-            self.observer = make_observer(self.scenario, self.cfg)
+        self.observer: Any = self._make()
         self.pub = self.create_publisher(Float64MultiArray, OBSERVER_STATE, self.qos(OBSERVER_STATE))
         self.published = 0
         self.keep_log = keep_log
-        self.history: list[tuple[float, Any]] = []  # (stamp, values) when keep_log (harness runs)
+        self.history = RingTable([("stamp", 1), ("values", len(self.observer.labels))], max(1, log_capacity))
+        self.resets_before = 0
+
+    def _make(self) -> Any:
+        return make_observer(self.scenario, self.cfg, max_periods=int(self.p["max_gap_periods"]),
+                             bandwidth=float(self.p["velocity_bandwidth"]), use_model=bool(self.p["use_model"]))
+
+    def on_new_epoch(self) -> None:
+        self.resets_before += self.observer.resets
+        self.observer = self._make()
 
     def on_sample(self, t: float, sample: JointSample) -> None:
         try:
@@ -60,4 +65,9 @@ class ObserverNode(SampleConsumer):
         self.pub.publish(make_array(self.observer.labels, values, sample.stamp))
         self.published += 1
         if self.keep_log:
-            self.history.append((sample.stamp, values))
+            self.history.append([sample.stamp, *values.tolist()])
+
+    def health_values(self) -> dict[str, Any]:
+        out = super().health_values()
+        out.update(observer_resets=self.resets_before + self.observer.resets)
+        return out

@@ -1,12 +1,14 @@
 """``SuiteNode``: the rclpy ``Node`` base of the plant, observer, estimator and controller.
 
 Declares the parameters every node shares (scenario, config file, mode,
-diagnostics period, QoS depth, staleness), loads the scenario configuration
-once, and owns the drop counter and the ``/diagnostics`` publisher.
+diagnostics period, QoS depth, input bounds), loads the scenario configuration
+once, and owns the drop counter and the ``/diagnostics`` publisher, whose level
+is judged afresh at every publication (:mod:`lipschitz_ctl.runtime.health`).
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -16,6 +18,8 @@ from msg_utils.qos import topic_qos
 from msg_utils.topics import DIAGNOSTICS
 
 from ..config import load_scenario_config
+from ..runtime.admission import AdmissionPolicy, InputGate
+from ..runtime.health import DropWindow, Status, worst
 from .adapters import SCENARIOS, ScenarioWiring, wiring
 from .common import (
     DropCounter,
@@ -33,10 +37,19 @@ COMMON_PARAMS = (
     ParamSpec("config_file", "", "scenario YAML ('' = config/<scenario>.yaml)", read_only=True),
     ParamSpec("mode", "realtime", "realtime (wall clock) or lockstep (plant owns /clock)",
               one_of("realtime", "lockstep"), read_only=True),
-    ParamSpec("diagnostics_period_s", 1.0, "period of /diagnostics [s] (node clock)", positive_number),
+    ParamSpec("diagnostics_period_s", 1.0, "period of /diagnostics [s] (steady clock)", positive_number),
     ParamSpec("qos_depth", 20, "history depth of per-tick topics", positive_int, read_only=True),
     ParamSpec("stale_after_s", 0.1, "real time: drop input older than this [s] (0 = never)", non_negative_number),
+    ParamSpec("future_tolerance_s", 0.05, "drop input stamped further ahead of the node clock than this [s]",
+              positive_number, read_only=True),
+    ParamSpec("input_timeout_s", 0.5, "health is STALE after this long without input [s] (steady clock)",
+              positive_number),
 )
+
+
+def steady_now() -> float:
+    """Steady-clock seconds (health, staleness: never the sim-time clock, which stops with the plant)."""
+    return time.monotonic()
 
 
 class SuiteNode(Node):
@@ -73,8 +86,9 @@ class SuiteNode(Node):
         self.wiring: ScenarioWiring = wiring(self.scenario, cfg)
         self.dt = self.wiring.dt
         self.drops = DropCounter(self.get_logger())
+        self._drop_window = DropWindow()
         self.health = Health(
-            self, self.health_values, self.health_level, period_s=float(self.p["diagnostics_period_s"]),
+            self, self.health_values, self.health_status, period_s=float(self.p["diagnostics_period_s"]),
             qos=topic_qos(DIAGNOSTICS, self.mode),
         )
 
@@ -86,26 +100,44 @@ class SuiteNode(Node):
     def lockstep(self) -> bool:
         return self.mode == "lockstep"
 
+    def clock_now(self) -> float:
+        """The node clock [s] (sim time in lockstep)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def input_gate(self, topic: str) -> InputGate:
+        """An :class:`InputGate` for a per-tick input: future bound always, age bound in real time only,
+        at most one sample per half period."""
+        policy = AdmissionPolicy(
+            period=self.dt,
+            future_tolerance=float(self.p["future_tolerance_s"]),
+            stale_after=0.0 if self.lockstep else float(self.p["stale_after_s"]),
+            min_spacing=0.5 * self.dt,
+        )
+        return InputGate(topic, policy)
+
+    def admit(self, gate: InputGate, stamp: float) -> bool:
+        """Admit ``stamp`` through ``gate`` against the node clock; count and log a refusal."""
+        why = gate.admit(stamp, self.clock_now())
+        if why is None:
+            return True
+        self.drops.drop(why if gate.topic == "/joint_states" else f"{why}_{gate.topic.rsplit('/', 1)[-1]}",
+                        gate.detail)
+        return False
+
     def health_values(self) -> dict[str, Any]:
         """Numbers published on /diagnostics (subclasses extend)."""
         out: dict[str, Any] = {"mode": self.mode, "scenario": self.scenario, "dropped": self.drops.total}
         out.update({f"dropped.{k}": v for k, v in self.drops.counts.items()})
         return out
 
+    def health_statuses(self) -> list[Status]:
+        """The components of this node's health (subclasses extend); the worst one is published."""
+        return [self._drop_window.update(self.drops.counts)]
+
+    def health_status(self) -> Status:
+        return worst(self.health_statuses())
+
     def health_level(self) -> tuple[int, str]:
-        return (1, f"{self.drops.total} inputs dropped") if self.drops.total else (0, "ok")
-
-
-class StampOrder:
-    """Accepts strictly increasing stamps; classifies the rest as duplicate/out-of-order."""
-
-    def __init__(self) -> None:
-        self.last: float | None = None
-
-    def check(self, stamp: float) -> str | None:
-        if self.last is None or stamp > self.last:
-            return None
-        return "duplicate" if stamp == self.last else "out_of_order"
-
-    def accept(self, stamp: float) -> None:
-        self.last = stamp
+        """(level, message) as published now."""
+        st = self.health_status()
+        return st.level, st.message

@@ -15,7 +15,8 @@ t_k = k dt:
 3. ``tau1_k = controller.step(t_k, dt, q_k[0], qd_k[0], est_k)`` (the ideal
    controller instead: ``ideal.step(t_k, dt, q_k[0], qd_k[0], q_k[1], qd_k[1],
    tau2_k)``), ``tau2_k = elbow(t_k)``;
-4. ``sim.step([tau1_k, tau2_k], dt)`` - saturated, held for dt.
+4. ``sim.step([tau1_k, tau2_k], dt)`` - tau1_k saturated at the drive's 240 N m (as the
+   controller node publishes it), held for dt.
 
 The controller uses the drive's velocity, as the real experiment did; there is
 no observer in the loop. The tracking error reported is the true
@@ -171,6 +172,8 @@ def run_closed_loop(cfg: Mapping[str, Any], kind: Kind = "adaptive") -> ClosedLo
         else:
             assert ideal is not None
             tau1 = ideal.step(tk, dt, q[0], v[0], q[1], v[1], tau2)  # (3)
+        # the controller node saturates what it publishes at the drive's limits; so does this loop
+        tau1 = lim1 if tau1 > lim1 else (-lim1 if tau1 < -lim1 else tau1)
         tau[k, 0] = tau1
         tau[k, 1] = tau2
         sim.step((tau1, tau2), dt)  # (4)

@@ -1,0 +1,9 @@
+"""Pure (rclpy-free) runtime pieces shared by the nodes, the harness and the offline loops.
+
+What keeps the actuator safe and the loop honest lives here, testable without ROS:
+:mod:`.admission` (which stamped inputs a node accepts), :mod:`.command_policy`
+(what effort the plant applies each period: fresh, late, held, ramped to zero,
+slew-limited restart, saturation), :mod:`.health` (REP-107 style frequency and
+staleness status), :mod:`.ring` (bounded logs and a latency histogram) and
+:mod:`.origin` (the experiment's time origin shared by every node).
+"""

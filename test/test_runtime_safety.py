@@ -1,0 +1,219 @@
+"""The pure safety pieces of the runtime (no ROS): admission, command policy, health, bounded logs, origin."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from lipschitz_ctl.errors import ConfigError, ValidationError
+from lipschitz_ctl.runtime.admission import AdmissionPolicy, InputGate
+from lipschitz_ctl.runtime.command_policy import CommandPolicy, CommandPolicyConfig
+from lipschitz_ctl.runtime.health import OK, STALE, WARN, DropWindow, FrequencyStatus, Status, worst
+from lipschitz_ctl.runtime.origin import OriginTracker
+from lipschitz_ctl.runtime.ring import LatencyHistogram, RingTable
+
+DT = 0.002
+
+
+# ------------------------------------------------------------------------------- admission
+def gate(**kw) -> InputGate:
+    return InputGate("/joint_states", AdmissionPolicy(period=DT, **{"future_tolerance": 0.05, **kw}))
+
+
+def test_a_future_stamp_is_refused_and_never_poisons_the_order():
+    g = gate(min_spacing=0.5 * DT)
+    now = 100.0
+    assert g.admit(now, now) is None
+    assert g.admit(now + 1e6, now) == "future" and "1e+06 s ahead" in g.detail and "tolerance 0.05 s" in g.detail
+    assert g.last == now  # the refused stamp did not become the reference ...
+    for k in range(1, 6):  # ... so the real samples that follow are all admitted
+        assert g.admit(now + k * DT, now + k * DT) is None
+    assert g.admitted == 6
+
+
+def test_the_plants_own_lead_over_the_clock_is_inside_the_tolerance():
+    g = gate()
+    assert g.admit(10.0018, 10.0) is None  # 1.8 ms ahead (measured lead of the real-time plant)
+    assert g.admit(10.0700, 10.0) == "future"  # 70 ms ahead
+
+
+def test_order_staleness_spacing_and_gaps():
+    g = gate(stale_after=0.1, min_spacing=0.5 * DT)
+    assert g.admit(1.0, 1.0) is None
+    assert g.admit(1.0, 1.0) == "duplicate"
+    assert g.admit(0.998, 1.0) == "out_of_order"
+    assert g.admit(1.0005, 1.001) == "rate_limited"  # a second sample in the same period
+    assert g.admit(1.002, 1.2) == "stale" and "198.0 ms old > 100.0 ms" in g.detail
+    assert g.admit(1.010, 1.010) is None  # 1.002 .. 1.008 never came: 4 missing grid slots
+    assert g.missing == 4 and g.largest_gap == 4
+    assert g.admit(float("nan"), 1.0) == "malformed"
+    g.reset()  # a new epoch: the order starts again
+    assert g.admit(0.0, None) is None
+
+
+def test_admission_policy_rejects_bad_bounds():
+    with pytest.raises(ConfigError, match="future_tolerance must be a finite number > 0"):
+        AdmissionPolicy(period=DT, future_tolerance=0.0)
+    with pytest.raises(ConfigError, match=r"min_spacing 0\.002 must be < period"):
+        AdmissionPolicy(period=DT, min_spacing=DT)
+
+
+# -------------------------------------------------------------------------- command policy
+def policy(**kw) -> CommandPolicy:
+    return CommandPolicy(CommandPolicyConfig(period=DT, limits=(240.0, 40.0), **kw))
+
+
+def run_ticks(p: CommandPolicy, k0: int, commands: dict[int, list[float]], n: int) -> list[tuple[list[float], str]]:
+    """Ticks k0..k0+n-1: publish sample k, offer its command if any, take the effort."""
+    out = []
+    for k in range(k0, k0 + n):
+        p.sample(k * DT)
+        if k in commands:
+            assert p.offer(k * DT, commands[k]) is None
+        out.append(p.effort())
+    return out
+
+
+def test_fresh_commands_pass_unchanged():
+    p = policy()
+    cmds = {k: [float(k), -float(k) / 10] for k in range(20)}
+    out = run_ticks(p, 0, cmds, 20)
+    assert [e for e, _ in out] == [cmds[k] for k in range(20)] and {kind for _, kind in out} == {"fresh"}
+    assert p.fresh == 20 and p.trips == 0
+
+
+def test_hold_then_ramp_to_zero_then_slew_limited_restart():
+    p = policy(hold_s=0.02, ramp_s=0.05, restart_ramp_s=0.1)
+    run_ticks(p, 0, {0: [200.0, 30.0]}, 1)
+    lost = run_ticks(p, 1, {}, 40)  # the controller is gone
+    kinds = [k for _, k in lost]
+    assert kinds[:10] == ["hold"] * 10 and all(e == [200.0, 30.0] for e, _ in lost[:10])  # 20 ms held
+    ramp = [e for e, k in lost if k == "ramp"]
+    assert len(ramp) == 24 and kinds[34:] == ["zero"] * 6  # 50 ms ramp (25 periods, the last one at 0)
+    assert all(a[0] > b[0] > 0 for a, b in itertools.pairwise(ramp))  # monotonically down, never a step
+    assert np.isclose(ramp[0][0], 200.0 * (1 - 1 / 25)) and p.trips == 1 and p.watchdog_active
+    back = run_ticks(p, 41, {k: [200.0, -30.0] for k in range(41, 100)}, 59)
+    slew = [e for e, k in back if k == "slew"]
+    # full effort in 0.1 s: at most 240 N m * 0.002 / 0.1 = 4.8 N m per period on the base
+    steps = np.diff(np.array([[0.0, 0.0]] + [e for e, _ in back]), axis=0)
+    assert np.all(np.abs(steps[:, 0]) <= 4.8 + 1e-9) and np.all(np.abs(steps[:, 1]) <= 0.8 + 1e-9)
+    assert len(slew) == 41 and back[41] == ([200.0, -30.0], "fresh")  # 200 / 4.8 = 41.7: caught up in the 42nd
+    assert not p.watchdog_active and p.trips == 1
+
+
+def test_late_commands_are_applied_and_old_or_duplicate_ones_refused():
+    p = policy(max_age_s=0.006)
+    p.sample(0.0)
+    assert p.offer(0.0, [1.0, 1.0]) is None
+    p.effort()
+    p.sample(DT)
+    p.effort()  # no command for sample 1 in its period: held
+    p.sample(2 * DT)
+    assert p.offer(DT, [2.0, 2.0]) is None  # late by one period: still the newest information
+    assert p.effort() == ([2.0, 2.0], "late") and p.late == 1
+    assert p.offer(DT, [9.0, 9.0]) == "duplicate"
+    assert p.offer(0.0, [9.0, 9.0]) == "out_of_order"
+    assert p.offer(3 * DT, [9.0, 9.0]) == "future" and "> latest sample" in p.detail
+    for k in range(3, 8):
+        p.sample(k * DT)
+    assert p.offer(3 * DT, [9.0, 9.0]) == "stale" and "max age 0.006 s" in p.detail
+
+
+def test_efforts_beyond_the_limits_are_saturated_and_counted():
+    p = policy()
+    p.sample(0.0)
+    assert p.offer(0.0, [1e6, -1e6]) is None
+    assert p.effort() == ([240.0, -40.0], "fresh") and p.saturated == 1
+    with pytest.raises(ValidationError, match="NaN/Inf"):
+        p.sample(DT)
+        p.offer(DT, [math.nan, 0.0])
+
+
+def test_refusing_commands_holds_then_ramps_to_zero():
+    p = policy()
+    run_ticks(p, 0, {0: [100.0, 0.0]}, 1)
+    p.refusing = True
+    p.sample(DT)
+    assert p.offer(DT, [5.0, 5.0]) == "refused" and p.refused == 1
+    out = run_ticks(p, 2, {}, 60)
+    assert out[-1] == ([0.0, 0.0], "zero") and p.trips == 1
+
+
+def test_a_command_before_any_sample_is_refused():
+    p = policy()
+    assert p.offer(0.0, [0.0, 0.0]) == "not_running"
+    with pytest.raises(ValidationError, match="2 joints"):
+        p.sample(0.0)
+        p.offer(0.0, [0.0])
+
+
+# -------------------------------------------------------------------------------- health
+def test_frequency_status_decays_and_goes_stale():
+    f = FrequencyStatus("/joint_states", min_hz=450.0, max_hz=550.0, window=5, stale_after_s=0.5)
+    assert f.update(0.0).level == STALE  # nothing ever received
+    t = 0.0
+    for second in range(1, 4):
+        for i in range(500):
+            t = (second - 1) + i / 500
+            f.tick(t)
+        st = f.update(float(second))
+    assert st.level == OK and abs(f.rate_hz() - 500.0) < 1.0
+    # the publisher dies: the rate decays and the level goes STALE within the timeout
+    st = f.update(3.4)
+    assert st.level == OK  # 0.4 s since the last event: not stale yet
+    st = f.update(4.0)
+    assert st.level == STALE and "no /joint_states for 1.00 s" in st.message
+    for _ in range(6):
+        st = f.update(st.values["last_event_age_s"] + 10.0)
+    assert f.rate_hz() == 0.0
+
+
+def test_frequency_bounds_warn():
+    f = FrequencyStatus("/x", min_hz=450.0, max_hz=550.0, tolerance=0.1)
+    f.update(0.0)
+    for i in range(100):
+        f.tick(i / 100)
+    st = f.update(1.0)
+    assert st.level == WARN and "100.0 Hz < 405.0 Hz" in st.message
+
+
+def test_drops_judged_per_window_and_worst_status():
+    w = DropWindow()
+    assert w.update({"malformed": 3}).level == WARN
+    assert w.update({"malformed": 3}).level == OK  # nothing new: back to OK, the total still reported
+    assert w.total == {"malformed": 3}
+    assert worst([Status(OK, "ok"), Status(WARN, "a"), Status(STALE, "b")]).level == STALE
+    assert worst([Status(WARN, "a"), Status(WARN, "b")]).message == "a; b"
+
+
+# ----------------------------------------------------------------------------- ring + origin
+def test_ring_table_keeps_the_last_rows_in_order():
+    r = RingTable([("t", 1), ("x", 2)], capacity=4)
+    for k in range(10):
+        r.append([k, 2 * k, 3 * k])
+    assert len(r) == 4 and r.dropped == 6
+    assert r.column("t").tolist() == [6, 7, 8, 9] and r.column("x")[:, 1].tolist() == [18, 21, 24, 27]
+
+
+def test_latency_histogram_matches_numpy_percentiles(rng):
+    lat = rng.gamma(2.0, 3e-4, size=20_000)
+    h = LatencyHistogram()
+    for x in lat:
+        h.add(float(x))
+    for q in (50, 99):
+        assert abs(h.percentile(q) - np.percentile(lat, q)) <= 2e-6  # 1-us bins
+    assert h.max == lat.max() and h.count == lat.size and h.overflow == 0
+
+
+def test_origin_tracker_resumes_time_and_detects_a_new_epoch():
+    o = OriginTracker(lockstep=False)
+    assert o.time_of(5.0, DT) is None  # real time: nothing before the origin is known
+    assert o.update(1000.0, "arm/a") is False
+    assert o.time_of(1013.37, DT) == pytest.approx(13.37)  # a node started late resumes the experiment's time
+    assert o.update(1000.0, "arm/a") is False  # the latched repeat
+    assert o.update(2000.0, "arm/b") is True  # the plant restarted
+    lock = OriginTracker(lockstep=True)
+    assert lock.time_of(0.006, DT) == 3 * DT and lock.update(0.0, "x") is False
