@@ -124,19 +124,23 @@ def _replay_arm(
 
 def _replay_adapters(
     name: str, cfg: Mapping[str, Any], dt: float, joint_names: tuple[str, ...], js: JointStates, times: list[float],
-    *, method: str = "adaptive",
+    *, method: str = "adaptive", observer_params: Mapping[str, Any] | None = None,
 ) -> tuple[np.ndarray | None, np.ndarray, tuple[str, ...]]:
     """The node adapters sample by sample (estimate rows or None, observer rows, labels).
 
-    Used for the scenarios without batch methods and for the arm's identification
-    methods (``method`` = ``ls`` / ``gradient``, the estimator node's ``method`` parameter).
+    Used for the scenarios without batch methods, for the arm's identification
+    methods (``method`` = ``ls`` / ``gradient``, the estimator node's ``method`` parameter) and
+    for bags with gaps longer than the observers' re-anchoring cap (the nodes restart the
+    observer there; the batch path has no such branch).
     """
     from msg_utils.conversions import JointSample
 
     from .nodes.adapters import make_estimator, make_observer
 
+    op = observer_params or {}
     estimator = make_estimator(name, cfg, method=method)
-    observer = make_observer(name, cfg)
+    observer = make_observer(name, cfg, bandwidth=float(op.get("velocity_bandwidth", 60.0)),
+                             use_model=bool(op.get("use_model", True)))
     est_rows: list[np.ndarray] = []
     obs_rows: list[np.ndarray] = []
     for k, t in enumerate(times):
@@ -205,10 +209,14 @@ def replay_offline(
         origin = float(js.stamp[0])
         times = [time_of(s, origin=origin, dt=w.dt) for s in js.stamp.tolist()]
     E: np.ndarray | None
-    if name == "megatorque" and method == "adaptive":
+    from .nodes.adapters import MAX_GAP_PERIODS, periods_between
+
+    gaps = max((periods_between(p, t, w.dt) for p, t in zip([None, *times[:-1]], times)), default=1)
+    if name == "megatorque" and method == "adaptive" and gaps <= MAX_GAP_PERIODS:
         E, O, labels = _replay_arm(cfg, w.dt, js, times, observer_params or {})
     else:
-        E, O, labels = _replay_adapters(name, cfg, w.dt, w.joint_names, js, times, method=method)
+        E, O, labels = _replay_adapters(name, cfg, w.dt, w.joint_names, js, times, method=method,
+                                        observer_params=observer_params)
     stamps = js.stamp.tolist()
     est_out: dict[float, np.ndarray] = dict(zip(stamps, E)) if E is not None else {}
     obs_out: dict[float, np.ndarray] = dict(zip(stamps, O))

@@ -217,3 +217,11 @@ def test_origin_tracker_resumes_time_and_detects_a_new_epoch():
     assert o.update(2000.0, "arm/b") is True  # the plant restarted
     lock = OriginTracker(lockstep=True)
     assert lock.time_of(0.006, DT) == 3 * DT and lock.update(0.0, "x") is False
+
+
+def test_cut_skips_the_hold_and_ramps_at_once():
+    p = policy(hold_s=0.02, ramp_s=0.01)
+    run_ticks(p, 0, {0: [100.0, 10.0]}, 1)
+    p.cut()
+    out = run_ticks(p, 1, {}, 6)
+    assert [k for _, k in out] == ["ramp"] * 4 + ["zero"] * 2 and out[0][0] == [80.0, 8.0] and p.trips == 1

@@ -440,6 +440,7 @@ class PlantNode(SuiteNode):
         published = self._published_at.get(stamp)
         if published is not None:
             self.latency.add(time.perf_counter() - published)
+        self._check_publishers()  # every command: a second publisher is refused from its first message (~4 us)
         if self.finished:
             self.drops.drop("not_running", f"command stamped {stamp:.6f} after the run ended")
             return
@@ -465,8 +466,11 @@ class PlantNode(SuiteNode):
             )
         elif self.multiple_publishers and not multiple:
             self.get_logger().info(f"{n} publisher(s) on {JOINT_COMMANDS} again: commands accepted")
+        refuse = multiple and bool(self.p["refuse_multiple_publishers"])
+        if refuse and not self.policy.refusing:
+            self.policy.cut()  # no hold: the last command accepted may already be the intruder's
         self.multiple_publishers = multiple
-        self.policy.refusing = multiple and bool(self.p["refuse_multiple_publishers"])
+        self.policy.refusing = refuse
 
     def _apply(self) -> np.ndarray:
         effort, kind = self.policy.effort()

@@ -51,6 +51,10 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
             max_hz=math.inf if self.lockstep else 1.1 * rate,
             stale_after_s=float(self.p["input_timeout_s"]),
         )
+        # everything that arrives, valid or not: more than twice the nominal rate is a flood (WARN)
+        self.received = FrequencyStatus(f"{JOINT_STATES} messages (all, before validation)", min_hz=0.0,
+                                        max_hz=math.inf if self.lockstep else 2.0 * rate, tolerance=0.0,
+                                        stale_after_s=1e9)
         self.step_time_max = 0.0
         self.sub_origin = self.create_subscription(Header, ORIGIN, self._on_origin, self.qos(ORIGIN))
         self.sub_state = self.create_subscription(JointState, JOINT_STATES, self._on_state, self.qos(JOINT_STATES))
@@ -67,6 +71,7 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
             self.on_new_epoch()
 
     def _on_state(self, msg: Any) -> None:
+        self.received.tick(steady_now())
         try:
             sample = read_joint_state(msg, self.names)
         except MalformedMessageError as exc:
@@ -98,4 +103,6 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
         return out
 
     def health_statuses(self) -> list[Status]:
-        return [*super().health_statuses(), self.input_rate.update(steady_now())]
+        now = steady_now()
+        flood = self.received.update(now)
+        return [*super().health_statuses(), self.input_rate.update(now), *([flood] if flood.level else [])]

@@ -151,6 +151,12 @@ class CommandPolicy:
             self.late += 1
         return None
 
+    def cut(self) -> None:
+        """Skip the hold: from the next period on, ramp the applied effort to zero (commands are distrusted,
+        e.g. a second publisher appeared: the last accepted command may not be the controller's)."""
+        self._pending = None
+        self._since = max(self._since, math.ceil(self._hold_ticks - 1e-9))
+
     @property
     def fresh_pending(self) -> bool:
         """True if the command for the current sample has been accepted (lockstep advances on it)."""
