@@ -2,51 +2,98 @@
 
 Each builds one node from its ``--ros-args`` (``--params-file config/…``,
 ``-p name:=value``) and spins it on an ``EventsExecutor`` (the 500 Hz path;
-never the MultiThreadedExecutor). rclpy's signal handlers turn SIGINT and
-SIGTERM into a context shutdown, which ends the spin; the ``finally`` then
-tears the node down — for the recorder that closes the bag cleanly (MCAP
-summary and ``metadata.yaml`` written).
+never the MultiThreadedExecutor).
+
+Shutdown (SIGINT, SIGTERM, SIGHUP; exit status 0, no traceback)
+----------------------------------------------------------------
+rclpy's own signal handlers are not installed: they shut the context down
+from a helper thread (and Python's SIGINT handler raises KeyboardInterrupt)
+at an arbitrary point of whatever callback is running, so a publish in that
+callback fails with ``RCLError: publisher's context is invalid`` — the
+traceback and exit status 1 seen on Ctrl-C. Here the handlers only *record*
+the request (:class:`StopRequest`); the spin runs in slices of
+:data:`SPIN_SLICE_S`, so the loop sees the request within one slice, after
+the running callback has returned, and tears down in order: executor,
+``on_exit`` (the recorder closes its bag, the plant stops), node, context.
+Nothing calls into rcl after the context is shut down. The plant's
+``shutdown_when_done`` takes the same path (``finished``): it no longer
+shuts the context down from inside its own timer callback.
+
+The handlers are installed before rclpy is imported; a signal that arrives
+earlier still, while the interpreter and the entry-point script start
+(measured: ~0.2 s after exec), gets Python's default behaviour.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
-from ..errors import LipschitzCtlError
+#: Signals that end a node cleanly.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: Longest time [s] the spin runs before it looks at a pending stop request (the Ctrl-C latency).
+SPIN_SLICE_S = 0.1
+
+
+@dataclass
+class StopRequest:
+    """What the signal handlers record: the first stop signal received (0 = none)."""
+
+    signum: int = 0
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        # Runs in the main thread between two bytecodes of whatever is running, possibly in the
+        # middle of a callback: touch nothing but this attribute (no rcl, no locks, no futures).
+        if not self.signum:
+            self.signum = signum
+
+    def install(self) -> StopRequest:
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, self)
+        return self
 
 
 def _run(
-    make: Callable[[Any], Any], argv: Sequence[str] | None, *, on_exit: Callable[[Any], None] | None = None
+    make: Callable[[Any], Any],
+    argv: Sequence[str] | None,
+    *,
+    on_exit: Callable[[Any], None] | None = None,
+    finished: Callable[[Any], bool] | None = None,
 ) -> int:
+    """Build a node with ``make(context)``, spin it until a stop signal (or ``finished(node)``), tear down.
+
+    Returns the exit status: 0 after a stop signal, ``finished`` or an external context
+    shutdown; 2 for a :class:`~lipschitz_ctl.errors.LipschitzCtlError` while building the node
+    (one line on stderr). Anything else (a bug) propagates with its traceback.
+    """
+    stop = StopRequest().install()  # first: before the slow imports below
+    import gc
+
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.task import Future
 
+    from ..errors import LipschitzCtlError
     from ..harness.ros_env import isolate_discovery
 
     isolate_discovery()
     args = list(sys.argv if argv is None else argv)
     ctx = Context()
-    rclpy.init(args=args, context=ctx)
-    # SIGINT and SIGTERM end the spin (within one 0.5 s slice) and run the clean-up below.
-    import signal
-
-    def _shutdown(signum: int, frame: Any) -> None:
-        ctx.try_shutdown()
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _shutdown)
+    rclpy.init(args=args, context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    executor = None
     try:
+        if stop.signum:
+            return 0
         node = make(ctx)
         # Fewer, later cyclic-GC pauses on the 500 Hz path: freeze the start-up heap, collect
         # generation 0 every 50,000 net allocations instead of 700.
-        import gc
-
         gc.collect()
         gc.freeze()
         gc.set_threshold(50_000, 20, 20)
@@ -56,23 +103,22 @@ def _run(
         # stays silent for 5 s); spin_until_future_complete does, so spin in bounded slices of it.
         never = Future()
         try:
-            while ctx.ok():
-                executor.spin_until_future_complete(never, timeout_sec=0.5)
-        except (KeyboardInterrupt, ExternalShutdownException):
+            while not stop.signum and ctx.ok() and not (finished is not None and finished(node)):
+                executor.spin_until_future_complete(never, timeout_sec=SPIN_SLICE_S)
+        except ExternalShutdownException:
             pass
-        finally:
-            executor.shutdown(timeout_sec=1.0)
         return 0
     except LipschitzCtlError as exc:
         print(f"{args[0] if args else 'node'}: error: {exc}", file=sys.stderr)
         return 2
     finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         if node is not None:
             if on_exit is not None:
                 on_exit(node)
             node.destroy_node()
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
+        ctx.try_shutdown()
 
 
 def plant_main(argv: Sequence[str] | None = None) -> int:
@@ -82,7 +128,10 @@ def plant_main(argv: Sequence[str] | None = None) -> int:
     def on_exit(node: Any) -> None:
         node.stop()
 
-    return _run(lambda ctx: PlantNode(context=ctx, keep_log=False), argv, on_exit=on_exit)
+    def finished(node: Any) -> bool:
+        return bool(node.finished and node.p["shutdown_when_done"])
+
+    return _run(lambda ctx: PlantNode(context=ctx, keep_log=False), argv, on_exit=on_exit, finished=finished)
 
 
 def observer_main(argv: Sequence[str] | None = None) -> int:

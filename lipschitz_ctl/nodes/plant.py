@@ -56,7 +56,7 @@ PLANT_PARAMS = (
     ParamSpec("start_delay_s", 0.0, "after the subscribers are there, wait this long for the rest of the graph [s]",
               non_negative_number, read_only=True),
     ParamSpec("startup_timeout_s", 10.0, "start anyway after this wall time [s]", positive_number, read_only=True),
-    ParamSpec("shutdown_when_done", False, "end the process (shut the context down) after duration_s",
+    ParamSpec("shutdown_when_done", False, "end the process (exit 0) after duration_s",
               read_only=True),
     ParamSpec("autostart", True, "start ticking by itself (the harness starts it explicitly)", read_only=True),
     ParamSpec("velocity_trip_rev_s", 0.0, "arm: drive velocity trip [rev/s] (0 = rated drive.max_speed_rev_s)",
@@ -200,9 +200,10 @@ class PlantNode(SuiteNode):
             if tmr is not None:
                 tmr.cancel()
         if self.p["shutdown_when_done"]:
+            # The process ends from its spin loop (nodes/entry.py polls ``finished``); shutting the
+            # context down here, inside a timer callback, raced with the rest of that spin.
             self.get_logger().info(f"run of {self.ticks} samples done: shutting down")
             self.health.publish()  # last health report
-            self.context.try_shutdown()
 
     # --------------------------------------------------------------------- publish
     def _stamp(self) -> float:
