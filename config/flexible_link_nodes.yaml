@@ -24,3 +24,5 @@ recorder:
   ros__parameters:
     bag_dir: bags
     bag_name: ""
+    chunk_flush_s: 0.1          # close + flush the open MCAP chunk at this age: a SIGKILL loses <= ~0.15 s
+    chunk_bytes: 262144         # ... or at this size

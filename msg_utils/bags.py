@@ -15,7 +15,8 @@ summary and end magic and often no ``metadata.yaml``; rosbags refuses it.
 from __future__ import annotations
 
 import struct
-from collections.abc import Iterator, Mapping, Sequence
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -42,22 +43,51 @@ class BagWriter:
         ``topic -> (msgtype, rclpy QoSProfile)`` of every topic to record.
     chunk_bytes
         Close an MCAP chunk once it holds this many bytes (rosbags' own
-        threshold is 1 MiB). A recorder killed without a clean close loses at
-        most the open chunk, so smaller chunks lose less; 256 KiB costs one
-        chunk index entry per ~2,000 joint states.
+        threshold is 1 MiB).
+    chunk_age_s
+        Also close the open chunk once its first message is this old (wall
+        time of ``clock``), checked on every :meth:`write` and by
+        :meth:`flush_due` (call it from a timer so an idle bag's last chunk
+        does not stay open). None: size only.
+    clock
+        Monotonic time [s] for ``chunk_age_s`` (injectable for tests).
+
+    Notes
+    -----
+    rosbags' MCAP writer keeps the open chunk in memory (a ``BytesIO``) and
+    writes a closed chunk, its message indexes and its chunk-index entry
+    through a buffered file object; a process killed without a clean close
+    loses the open chunk and whatever sits in that buffer. Every chunk close
+    here is therefore followed by a flush of the Python file object, which
+    hands the bytes to the kernel (``write(2)``): they survive the death of
+    the process (SIGKILL, a crash) because the page cache belongs to the
+    kernel. ``fsync`` is not done — it only matters if the kernel or the power
+    dies too, and would cost a disk round trip per chunk. So a killed
+    recorder loses at most the messages of the last ``chunk_age_s`` (plus the
+    time to the next check), whatever their size.
     """
 
     path: Path
     topics: Mapping[str, tuple[str, object]]
     counts: dict[str, int] = field(default_factory=dict)
     chunk_bytes: int = 256 * 1024
+    chunk_age_s: float | None = None
+    clock: Callable[[], float] = time.monotonic
+    #: Chunks closed (and flushed to the OS) so far.
+    chunks_closed: int = 0
 
     def __post_init__(self) -> None:
         self.path = Path(self.path)
         if self.path.exists():
             raise BagError(f"bag directory {self.path} exists already; rosbag2 bags are never overwritten")
+        if not self.chunk_bytes > 0:
+            raise BagError(f"chunk_bytes must be > 0, got {self.chunk_bytes}")
+        if self.chunk_age_s is not None and not (0.0 < self.chunk_age_s < float("inf")):
+            raise BagError(f"chunk_age_s must be a finite number > 0 (or None), got {self.chunk_age_s}")
         self._writer: object | None = None
         self._conns: dict[str, object] = {}
+        #: ``clock()`` when the first message of the open chunk was written (None: chunk empty).
+        self._chunk_opened: float | None = None
 
     def open(self) -> BagWriter:
         """Create the bag directory and register every topic."""
@@ -92,8 +122,42 @@ class BagWriter:
         self.counts[topic] += 1
         storage = self._writer.storage  # type: ignore[attr-defined]
         chunk = getattr(storage, "chunk", None)
-        if chunk is not None and chunk.bio.tell() > self.chunk_bytes:
-            storage.close_chunk()
+        if chunk is None:  # not the MCAP storage: nothing to manage
+            return
+        if not chunk.msgs:  # rosbags closed the chunk itself (> 1 MiB) after this message: hand it to the OS
+            storage.bio.flush()
+            self._chunk_opened = None
+            self.chunks_closed += 1
+            return
+        now = self.clock()
+        if self._chunk_opened is None:
+            self._chunk_opened = now
+        if chunk.bio.tell() > self.chunk_bytes or self._too_old(now):
+            self._close_chunk(storage)
+
+    def _too_old(self, now: float) -> bool:
+        return (
+            self.chunk_age_s is not None and self._chunk_opened is not None
+            and now - self._chunk_opened >= self.chunk_age_s
+        )
+
+    def _close_chunk(self, storage: object) -> None:
+        """Close the open chunk and hand it to the OS (see the class notes)."""
+        storage.close_chunk()  # type: ignore[attr-defined]
+        storage.bio.flush()  # type: ignore[attr-defined]
+        self._chunk_opened = None
+        self.chunks_closed += 1
+
+    def flush_due(self) -> bool:
+        """Close and flush the open chunk if it is older than ``chunk_age_s``; True if it did."""
+        if self._writer is None:
+            return False
+        storage = self._writer.storage  # type: ignore[attr-defined]
+        chunk = getattr(storage, "chunk", None)
+        if chunk is None or not chunk.msgs or not self._too_old(self.clock()):
+            return False
+        self._close_chunk(storage)
+        return True
 
     def close(self) -> None:
         """Write the MCAP summary and ``metadata.yaml`` (idempotent)."""

@@ -6,6 +6,14 @@ offer in the run's mode, and writes each message stamped with the node clock
 (sim time in lockstep). The bag is closed cleanly (MCAP summary,
 ``metadata.yaml``) on normal exit and on SIGINT/SIGTERM
 (:func:`lipschitz_ctl.nodes.entry.recorder_main`).
+
+A recorder that is killed (SIGKILL, OOM killer, crash) cannot close the bag;
+what it had handed to the OS survives and ``lipschitz-ctl replay --recover``
+reads it. The open MCAP chunk is closed and flushed once it is
+``chunk_flush_s`` old (wall time; checked on every message and by a timer at
+half that period, so an idle topic's chunk does not stay open) or
+``chunk_bytes`` big, so a kill loses at most the last ``1.5 chunk_flush_s``
+of messages (see :class:`msg_utils.bags.BagWriter`).
 """
 
 from __future__ import annotations
@@ -15,13 +23,24 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from msg_utils.bags import BagWriter
 from msg_utils.qos import RECORDER_DEPTH, topic_qos
 from msg_utils.topics import TOPIC_TYPES, message_class
 
-from .common import ParamSpec, declare_validated, one_of
+from .common import ParamSpec, declare_validated, one_of, positive_int
+
+#: Longest chunk_flush_s accepted [s] (a longer one would make a killed recorder lose minutes).
+MAX_CHUNK_FLUSH_S = 60.0
+
+
+def flush_age(v: Any) -> str | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v <= MAX_CHUNK_FLUSH_S:
+        return f"must be a number in (0, {MAX_CHUNK_FLUSH_S:g}] s, got {v!r}"
+    return None
+
 
 RECORDER_PARAMS = (
     ParamSpec("bag_dir", "bags", "directory the bag is created in", read_only=True),
@@ -29,6 +48,10 @@ RECORDER_PARAMS = (
     ParamSpec("mode", "realtime", "QoS of the run (realtime or lockstep)", one_of("realtime", "lockstep"),
               read_only=True),
     ParamSpec("topics", list(TOPIC_TYPES), "topics to record", read_only=True),
+    ParamSpec("chunk_flush_s", 0.1, "close and flush the open MCAP chunk once it is this old [s, wall time]",
+              flush_age, read_only=True),
+    ParamSpec("chunk_bytes", 256 * 1024, "close and flush the open MCAP chunk once it holds this many bytes",
+              positive_int, read_only=True),
 )
 
 
@@ -52,11 +75,17 @@ class RecorderNode(Node):
         name = self.p["bag_name"] or default_bag_name()
         self.path = Path(self.p["bag_dir"]) / name
         qos = {t: topic_qos(t, mode, depth=RECORDER_DEPTH) for t in wanted}
-        self.writer = BagWriter(self.path, {t: (TOPIC_TYPES[t], qos[t]) for t in wanted}).open()
+        age = float(self.p["chunk_flush_s"])
+        self.writer = BagWriter(
+            self.path, {t: (TOPIC_TYPES[t], qos[t]) for t in wanted},
+            chunk_bytes=int(self.p["chunk_bytes"]), chunk_age_s=age,
+        ).open()
         self.subs = [
             self.create_subscription(message_class(TOPIC_TYPES[t]), t, self._writer_for(t), qos[t], raw=True)
             for t in wanted
         ]
+        # Wall-clock timer (steady, also under sim time): the last chunk of an idle bag gets flushed too.
+        self.flush_timer = self.create_timer(age / 2, self._flush_due, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(wanted)} topics to {self.path}")
 
     def _writer_for(self, topic: str) -> Any:
@@ -68,6 +97,10 @@ class RecorderNode(Node):
                 write(topic, clock.now().nanoseconds, data)
 
         return cb
+
+    def _flush_due(self) -> None:
+        if self.writer.is_open:
+            self.writer.flush_due()
 
     @property
     def counts(self) -> dict[str, int]:
