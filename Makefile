@@ -3,7 +3,7 @@
 VENV  := .venv
 BIN   := $(VENV)/bin
 STAMP := $(VENV)/.setup-stamp
-SRC   := $(shell find lipschitz_ctl msg_utils -name '*.py') setup.py setup.cfg package.xml $(wildcard config/*.yaml)
+SRC   := $(shell find lipschitz_ctl msg_utils -name '*.py') setup.py setup.cfg package.xml $(wildcard config/*.yaml config/*.xml)
 
 .PHONY: setup run test lint typecheck pytest clean
 

@@ -2,7 +2,7 @@
 
 ``colcon build`` installs console scripts into ``lib/lipschitz_ctl`` (see
 setup.cfg) so that ``ros2 run lipschitz_ctl <exe>`` finds them; package.xml,
-the ament index marker and ``config/*.yaml`` go under ``share/``.
+the ament index marker and ``config/*.yaml`` / ``config/*.xml`` go under ``share/``.
 ROS packages (rclpy, message packages) are deliberately *not* in
 ``install_requires``: on a ROS machine they come from /opt/ros/jazzy, here from
 the wheels in requirements-ros.txt.
@@ -23,7 +23,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
     ],
     install_requires=["numpy", "scipy", "PyYAML"],
     zip_safe=False,

@@ -22,6 +22,13 @@ shuts the context down from inside its own timer callback.
 The handlers are installed before rclpy is imported; a signal that arrives
 earlier still, while the interpreter and the entry-point script start
 (measured: ~0.2 s after exec), gets Python's default behaviour.
+
+DDS transport
+-------------
+Before the participant exists, :mod:`.dds_transport` selects the shipped
+UDPv4-only Fast DDS profile (no shared memory: a SIGKILLed peer can stall SHM
+publishers for ~2 s) and removes shared-memory files that killed Fast DDS
+processes left in ``/dev/shm``.
 """
 
 from __future__ import annotations
@@ -81,9 +88,16 @@ def _run(
 
     from ..errors import LipschitzCtlError
     from ..harness.ros_env import isolate_discovery
+    from .dds_transport import clean_stale_shm, use_udp_profile
 
-    isolate_discovery()
     args = list(sys.argv if argv is None else argv)
+    isolate_discovery()
+    try:
+        transport = use_udp_profile()  # before the first participant exists
+    except LipschitzCtlError as exc:
+        print(f"{args[0] if args else 'node'}: error: {exc}", file=sys.stderr)
+        return 2
+    stale = clean_stale_shm()
     ctx = Context()
     rclpy.init(args=args, context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     node = None
@@ -92,6 +106,10 @@ def _run(
         if stop.signum:
             return 0
         node = make(ctx)
+        log = node.get_logger()
+        log.debug(transport)
+        if stale:
+            log.info(f"removed {len(stale)} stale Fast DDS shared-memory files left by killed processes")
         # Fewer, later cyclic-GC pauses on the 500 Hz path: freeze the start-up heap, collect
         # generation 0 every 50,000 net allocations instead of 700.
         gc.collect()
