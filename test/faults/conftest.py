@@ -1,0 +1,47 @@
+"""Fixtures of the fault-injection suite: a :class:`~faults.launcher.Graph` per test on its own domain.
+
+Every process a test starts is SIGKILLed and reaped at teardown, also when the test failed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from .launcher import EXE_DIR, Graph, domain_lease
+
+
+@pytest.fixture
+def launch(tmp_path: Path) -> Iterator[Callable[..., Graph]]:
+    """``launch(mode="realtime", domain_id=None, env=None) -> Graph``, closed at teardown.
+
+    Without ``domain_id`` the graph gets a newly leased domain; pass an earlier graph's
+    ``domain_id`` to start a second run on the same domain (e.g. after a kill).
+    """
+    if not (EXE_DIR / "plant").exists():
+        pytest.fail(f"colcon install missing ({EXE_DIR}): run `make setup` first")
+    graphs: list[Graph] = []
+    leases: list[Any] = []
+
+    def make(mode: str = "realtime", domain_id: int | None = None, **kwargs: Any) -> Graph:
+        did = domain_id
+        if did is None:
+            lease = domain_lease()
+            did = lease.__enter__()
+            leases.append(lease)
+        workdir = tmp_path / f"graph{len(graphs)}"
+        workdir.mkdir()
+        g = Graph(workdir, did, mode=mode, **kwargs)
+        graphs.append(g)
+        return g
+
+    try:
+        yield make
+    finally:
+        for g in graphs:
+            g.close()
+        for lease in reversed(leases):
+            lease.__exit__(None, None, None)
