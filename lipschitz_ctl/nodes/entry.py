@@ -19,9 +19,11 @@ Nothing calls into rcl after the context is shut down. The plant's
 ``shutdown_when_done`` takes the same path (``finished``): it no longer
 shuts the context down from inside its own timer callback.
 
-The handlers are installed before rclpy is imported; a signal that arrives
-earlier still, while the interpreter and the entry-point script start
-(measured: ~0.2 s after exec), gets Python's default behaviour.
+The handlers are installed before numpy, rclpy or the node module are
+imported; a signal that arrives earlier still, while the interpreter and the
+entry-point script start (measured: up to 0.1-0.2 s after exec on a loaded
+2-core machine; the node imports used to make that 0.6-1.0 s), gets Python's
+default behaviour — nothing is open yet then.
 
 DDS transport
 -------------
@@ -36,7 +38,6 @@ from __future__ import annotations
 import signal
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 #: Signals that end a node cleanly.
@@ -45,11 +46,11 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 SPIN_SLICE_S = 0.1
 
 
-@dataclass
 class StopRequest:
     """What the signal handlers record: the first stop signal received (0 = none)."""
 
-    signum: int = 0
+    def __init__(self) -> None:
+        self.signum = 0
 
     def __call__(self, signum: int, frame: Any) -> None:
         # Runs in the main thread between two bytecodes of whatever is running, possibly in the
@@ -139,9 +140,18 @@ def _run(
         ctx.try_shutdown()
 
 
+# Each *_main imports its node module inside ``make`` (i.e. after _run installed the signal
+# handlers): importing numpy, rclpy and the node takes ~0.5 s, a window in which a signal
+# would otherwise get Python's default handling.
+
+
 def plant_main(argv: Sequence[str] | None = None) -> int:
     """``plant``: the simulated arm (or flexible link) behind its driver."""
-    from .plant import PlantNode
+
+    def make(ctx: Any) -> Any:
+        from .plant import PlantNode
+
+        return PlantNode(context=ctx, keep_log=False)
 
     def on_exit(node: Any) -> None:
         node.stop()
@@ -149,35 +159,51 @@ def plant_main(argv: Sequence[str] | None = None) -> int:
     def finished(node: Any) -> bool:
         return bool(node.finished and node.p["shutdown_when_done"])
 
-    return _run(lambda ctx: PlantNode(context=ctx, keep_log=False), argv, on_exit=on_exit, finished=finished)
+    return _run(make, argv, on_exit=on_exit, finished=finished)
 
 
 def observer_main(argv: Sequence[str] | None = None) -> int:
     """``observer``: the scenario's state observer."""
-    from .observer import ObserverNode
 
-    return _run(lambda ctx: ObserverNode(context=ctx), argv)
+    def make(ctx: Any) -> Any:
+        from .observer import ObserverNode
+
+        return ObserverNode(context=ctx)
+
+    return _run(make, argv)
 
 
 def controller_main(argv: Sequence[str] | None = None) -> int:
     """``controller``: the scenario's control law."""
-    from .controller import ControllerNode
 
-    return _run(lambda ctx: ControllerNode(context=ctx), argv)
+    def make(ctx: Any) -> Any:
+        from .controller import ControllerNode
+
+        return ControllerNode(context=ctx)
+
+    return _run(make, argv)
 
 
 def estimator_main(argv: Sequence[str] | None = None) -> int:
     """``estimator``: the adaptive estimator of Ch. 5."""
-    from .estimator import EstimatorNode
 
-    return _run(lambda ctx: EstimatorNode(context=ctx), argv)
+    def make(ctx: Any) -> Any:
+        from .estimator import EstimatorNode
+
+        return EstimatorNode(context=ctx)
+
+    return _run(make, argv)
 
 
 def recorder_main(argv: Sequence[str] | None = None) -> int:
     """``recorder``: every topic into an MCAP bag; the bag is closed on exit, SIGINT and SIGTERM."""
-    from .recorder import RecorderNode
+
+    def make(ctx: Any) -> Any:
+        from .recorder import RecorderNode
+
+        return RecorderNode(context=ctx)
 
     def on_exit(node: Any) -> None:
         node.close()
 
-    return _run(lambda ctx: RecorderNode(context=ctx), argv, on_exit=on_exit)
+    return _run(make, argv, on_exit=on_exit)
