@@ -31,6 +31,7 @@ import fcntl
 import os
 import re
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -54,9 +55,27 @@ class LaunchTimeout(AssertionError):
     """A bounded wait of the launcher ran out (the message carries the node's log tail)."""
 
 
+def domain_busy(domain_id: int, participants: int = 4) -> bool:
+    """True if a DDS participant of another program already uses ``domain_id`` on this machine.
+
+    Checks the RTPS metatraffic unicast ports of the first ``participants`` participant ids
+    (7400 + 250 d + 10 + 2 i), which every Fast DDS participant binds without address reuse.
+    """
+    for i in range(participants):
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            try:
+                sock.bind(("0.0.0.0", 7400 + 250 * domain_id + 10 + 2 * i))
+            except OSError:
+                return True
+    return False
+
+
 @contextlib.contextmanager
 def domain_lease() -> Iterator[int]:
-    """A ROS domain id held exclusively (``flock``) by this test until the block ends."""
+    """A ROS domain id held exclusively (``flock``) by this test until the block ends.
+
+    Domains some other program's participants use (:func:`domain_busy`) are skipped too.
+    """
     LOCK_DIR.mkdir(exist_ok=True)
     start = os.getpid() % len(DOMAIN_IDS)
     for k in range(len(DOMAIN_IDS)):
@@ -65,6 +84,9 @@ def domain_lease() -> Iterator[int]:
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
+            f.close()
+            continue
+        if domain_busy(did):
             f.close()
             continue
         try:
