@@ -19,6 +19,21 @@
           <transport_id>lipschitz_ctl_udp</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <!-- A participant that dies without saying goodbye (SIGKILL) leaves the graph after its lease:
+               2 s instead of Fast DDS's 20 s, so a restarted controller is not refused (the plant refuses
+               commands while /joint_commands has more publishers than expected) for 20 s. -->
+          <discovery_config>
+            <leaseDuration>
+              <sec>2</sec>
+              <nanosec>0</nanosec>
+            </leaseDuration>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>500000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
+        </builtin>
       </rtps>
     </participant>
   </profiles>

@@ -370,8 +370,11 @@ class BaseLinkEstimator:
         y1, y2 = base_link_regressors(qd1, sig.qr_dot, sig.qr_ddot, self.sign_smoothing)
         return y1 @ self.basis.Lambda(t, t0) + y2 @ self.basis.Lambda_dot(t, t0)
 
-    def step(self, t: float, dt: float, q1: float, qd1: float) -> BaseLinkEstimate:
+    def step(self, t: float, dt: float, q1: float, qd1: float, *, adapt: bool = True) -> BaseLinkEstimate:
         """Estimate at ``t`` from the base position ``q1`` and drive velocity ``qd1``; advance to t + dt.
+
+        ``adapt=False`` keeps theta_hat (the windows and their resets (5.96) still advance): the
+        adaptation (5.93) assumes the control law is applied, so it is paused while the loop is open.
 
         Raises
         ------
@@ -384,7 +387,7 @@ class BaseLinkEstimator:
         h = _period(dt)
         if self.window.index_at(tt) < self.window.index:
             raise ValidationError(f"time must be non-decreasing: t = {tt} is before window start {self.window.t0}")
-        th, t0, tau, reset = self._step_trusted(tt, h, q, v)
+        th, t0, tau, reset = self._step_trusted(tt, h, q, v, adapt)
         i0, i1, d0, d1, fv, fc = th
         # theta^*_hat = Lambda theta_hat (5.80), phi^*_hat = dLambda/dt theta_hat (5.81), orders (1, 1, 0, 0)
         return BaseLinkEstimate(
@@ -436,7 +439,8 @@ class BaseLinkEstimator:
         reset = np.array([r[3] for r in rows], dtype=bool)
         return BaseLinkTrace(tv.copy(), t0, theta, theta_star, phi_star, reset)
 
-    def _step_trusted(self, tt: float, h: float, q: float, v: float) -> tuple[list[float], float, float, bool]:
+    def _step_trusted(self, tt: float, h: float, q: float, v: float, adapt: bool = True
+                      ) -> tuple[list[float], float, float, bool]:
         """The state update of :meth:`step` for validated inputs (finite floats, h > 0, t not decreasing).
 
         Returns theta_hat at ``tt`` (a list the caller may keep), the window start
@@ -456,7 +460,7 @@ class BaseLinkEstimator:
         t0 = self.window.t0
         tau = tt - t0
         th = self._th
-        if self._adapting:
+        if self._adapting and adapt:
             # e_v, qr_dot, qr_ddot (Sec. 5.2.2) and -Y^T e_v with Y in closed form (base_link_regressor)
             qd, qd_dot, qd_ddot = self.trajectory(tt)
             lam = self.gamma

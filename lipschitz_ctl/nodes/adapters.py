@@ -155,13 +155,27 @@ def unpack_arm_estimate(t: float, values: FloatArray) -> Any:
 
 @dataclass
 class ArmEstimator:
-    """The adaptive estimator of Ch. 5 (projected gradient (5.93), windows + resetting (5.96))."""
+    """The adaptive estimator of Ch. 5 (projected gradient (5.93), windows + resetting (5.96)).
+
+    The adaptation (5.93) assumes the control law (5.79) acts on the arm. While the plant reports
+    exactly zero effort on every joint for two samples in a row — its watchdog's zero, a tripped
+    drive, hardware that is not enabled — the loop is open and the estimate is held (the windows
+    still advance); it adapts again from the next sample with torque. (A single zero sample is the
+    start of every run, before the first command: not a pause.)
+    """
 
     inner: Any
     labels: tuple[str, ...] = ARM_ESTIMATE_LABELS
+    paused: int = 0
+    _zero_before: bool = False
 
     def step(self, t: float, dt: float, sample: JointSample) -> FloatArray:
-        est = self.inner.step(t, dt, float(sample.position[0]), float(sample.velocity[0]))
+        zero = not any(sample.effort.tolist())
+        adapt = not (zero and self._zero_before)
+        self._zero_before = zero
+        if not adapt:
+            self.paused += 1
+        est = self.inner.step(t, dt, float(sample.position[0]), float(sample.velocity[0]), adapt=adapt)
         return pack_arm_estimate(est)
 
 

@@ -266,7 +266,7 @@ class PlantNode(SuiteNode):
             JOINT_COMMANDS,
             min_hz=0.0 if self.lockstep else 0.9 * rate,
             max_hz=math.inf if self.lockstep else 1.1 * rate,
-            stale_after_s=float(self.p["input_timeout_s"]),
+            stale_after_s=float(self.p["input_timeout_s"]), key="command_",
         )
         self._t0_wall: float | None = None
         self._t0_stamp: float | None = None
@@ -455,7 +455,10 @@ class PlantNode(SuiteNode):
 
     def _check_publishers(self) -> None:
         """A second publisher on the command topic: ERROR, and refuse commands while it persists (if set)."""
-        n = self.count_publishers(JOINT_COMMANDS)
+        # the graph's count, and the subscription's matched writers: DDS matches a writer before its
+        # first sample is delivered, while the graph cache is updated by another thread (measured:
+        # one spoofed command got in on the graph count alone)
+        n = max(self.count_publishers(JOINT_COMMANDS), self.sub_cmd.get_publisher_count())
         self.publishers_seen = n
         expected = int(self.p["command_publishers"])
         multiple = n > expected
@@ -574,6 +577,7 @@ class PlantNode(SuiteNode):
         p99 = self.latency.percentile(99)
         out.update(
             ticks=self.ticks,
+            run_time_s=self.k * self.dt,
             started=self.started,
             waiting_for=self._waiting_for if not self.started else "",
             watchdog_trips=pol.trips,

@@ -49,13 +49,15 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
             JOINT_STATES,
             min_hz=0.0 if self.lockstep else 0.9 * rate,
             max_hz=math.inf if self.lockstep else 1.1 * rate,
-            stale_after_s=float(self.p["input_timeout_s"]),
+            stale_after_s=float(self.p["input_timeout_s"]), key="input_",
         )
         # everything that arrives, valid or not: more than twice the nominal rate is a flood (WARN)
         self.received = FrequencyStatus(f"{JOINT_STATES} messages (all, before validation)", min_hz=0.0,
                                         max_hz=math.inf if self.lockstep else 2.0 * rate, tolerance=0.0,
-                                        stale_after_s=1e9)
+                                        stale_after_s=1e9, key="received_")
         self.step_time_max = 0.0
+        self.run_time = math.nan  # t of the last sample handled
+        self.first_run_time = math.nan  # ... and of the first: > 0 when the node joined a running experiment
         self.sub_origin = self.create_subscription(Header, ORIGIN, self._on_origin, self.qos(ORIGIN))
         self.sub_state = self.create_subscription(JointState, JOINT_STATES, self._on_state, self.qos(JOINT_STATES))
 
@@ -84,6 +86,9 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
         if not self.admit(self.gate, sample.stamp):
             return
         self.input_rate.tick(steady_now())
+        self.run_time = t
+        if self.first_run_time != self.first_run_time:
+            self.first_run_time = t
         t_start = time.perf_counter()
         self.on_sample(t, sample)
         self.step_time_max = max(self.step_time_max, time.perf_counter() - t_start)
@@ -99,7 +104,8 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
         out = super().health_values()
         out.update(samples=self.gate.admitted, missing_samples=self.gate.missing,
                    largest_gap=self.gate.largest_gap, step_time_max_ms=self.step_time_max * 1e3,
-                   epochs=self.origin.epochs)
+                   epochs=self.origin.epochs, run_time_s=self.run_time,
+                   first_run_time_s=self.first_run_time)
         return out
 
     def health_statuses(self) -> list[Status]:

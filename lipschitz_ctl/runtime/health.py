@@ -35,16 +35,22 @@ class Status:
 
 
 def worst(statuses: Iterable[Status]) -> Status:
-    """The worst of ``statuses`` (STALE and ERROR beat WARN, WARN beats OK); messages of equal level joined."""
+    """The worst of ``statuses`` (ERROR beats STALE beats WARN beats OK); messages of equal level joined.
+
+    The values of every status are kept (the numbers behind an OK component are reported too).
+    """
     items = list(statuses)
+    values: dict[str, Any] = {}
+    for st in items:
+        values.update(st.values)
     if not items:
         return Status(OK, "ok")
     rank = {OK: 0, WARN: 1, STALE: 2, ERROR: 3}
     top = max(rank[s.level] for s in items)
     chosen = [s for s in items if rank[s.level] == top]
     if top == 0:
-        return Status(OK, "ok")
-    return Status(chosen[0].level, "; ".join(s.message for s in chosen))
+        return Status(OK, "ok", values)
+    return Status(chosen[0].level, "; ".join(s.message for s in chosen), values)
 
 
 class FrequencyStatus:
@@ -62,14 +68,17 @@ class FrequencyStatus:
         Number of updates the rate is measured over.
     stale_after_s
         STALE when the last event is older than this (or there was none).
+    key
+        Prefix of the reported values (``<key>rate_hz``, ``<key>events``, ``<key>last_event_age_s``).
     """
 
     def __init__(self, name: str, *, min_hz: float, max_hz: float = math.inf, tolerance: float = 0.1,
-                 window: int = 5, stale_after_s: float = 0.5) -> None:
+                 window: int = 5, stale_after_s: float = 0.5, key: str = "") -> None:
         if not (min_hz >= 0 and max_hz >= min_hz and tolerance >= 0 and window >= 1 and stale_after_s > 0):
             raise ValueError(f"bad frequency status bounds: min {min_hz}, max {max_hz}, tol {tolerance}, "
                              f"window {window}, stale after {stale_after_s}")
         self.name = name
+        self.key = key
         self.min_hz = float(min_hz)
         self.max_hz = float(max_hz)
         self.tolerance = float(tolerance)
@@ -94,11 +103,12 @@ class FrequencyStatus:
         """Push the count at ``now`` into the window and judge it."""
         self._ring.append((now, self.count))
         hz = self.rate_hz()
-        values: dict[str, Any] = {"rate_hz": hz, "events": self.count}
+        k = self.key
+        values: dict[str, Any] = {f"{k}rate_hz": hz, f"{k}events": self.count}
         if self.last_event is None:
             return Status(STALE, f"no {self.name} received yet", values)
         age = now - self.last_event
-        values["last_event_age_s"] = age
+        values[f"{k}last_event_age_s"] = age
         if age > self.stale_after_s:
             return Status(STALE, f"stale: no {self.name} for {age:.2f} s (> {self.stale_after_s:g} s)", values)
         if len(self._ring) < 2:
