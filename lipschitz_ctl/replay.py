@@ -131,7 +131,8 @@ def _replay_adapters(
     Used for the scenarios without batch methods, for the arm's identification
     methods (``method`` = ``ls`` / ``gradient``, the estimator node's ``method`` parameter) and
     for bags with gaps longer than the observers' re-anchoring cap (the nodes restart the
-    observer there; the batch path has no such branch).
+    observer there) or with the loop open (zero effort twice in a row: the estimator holds its
+    adaptation); the batch path has neither branch.
     """
     from msg_utils.conversions import JointSample
 
@@ -212,7 +213,9 @@ def replay_offline(
     from .nodes.adapters import MAX_GAP_PERIODS, periods_between
 
     gaps = max((periods_between(p, t, w.dt) for p, t in zip([None, *times[:-1]], times)), default=1)
-    if name == "megatorque" and method == "adaptive" and gaps <= MAX_GAP_PERIODS:
+    zero = ~np.any(js.effort != 0.0, axis=1)
+    open_loop = bool(np.any(zero[1:] & zero[:-1]))  # the estimator node holds (5.93) there (ArmEstimator)
+    if name == "megatorque" and method == "adaptive" and gaps <= MAX_GAP_PERIODS and not open_loop:
         E, O, labels = _replay_arm(cfg, w.dt, js, times, observer_params or {})
     else:
         E, O, labels = _replay_adapters(name, cfg, w.dt, w.joint_names, js, times, method=method,
