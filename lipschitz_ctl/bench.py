@@ -121,7 +121,8 @@ def run_benchmarks(names: Sequence[str] | None = None, *, quick: bool = False) -
     found = available()
     if not found:
         raise ConfigError(f"no benchmarks found in {BENCH_DIR} (bench runs from a source checkout)")
-    chosen = list(names) if names else list(found)
+    # benchmarks marked SLOW (the hour-long soak) run only when named
+    chosen = list(names) if names else [n for n in found if not getattr(load(n, found[n]), "SLOW", False)]
     unknown = [n for n in chosen if n not in found]
     if unknown:
         raise ConfigError(f"unknown benchmark(s) {unknown}; known: {sorted(found)}")
@@ -164,7 +165,8 @@ def add_command(sub: Any) -> None:
         epilog="examples:\n  lipschitz-ctl bench\n  lipschitz-ctl bench --only delta --json\n"
         "  lipschitz-ctl bench --markdown benchmarks/RESULTS.md",
     )
-    p.add_argument("--only", nargs="+", metavar="NAME", help=f"run only these ({', '.join(available())})")
+    p.add_argument("--only", nargs="+", metavar="NAME",
+                   help=f"run only these ({', '.join(available())}); soak runs only when named")
     p.add_argument("--quick", action="store_true", help="smaller sizes / shorter runs")
     p.add_argument("--json", action="store_true", help="print the summary numbers as JSON")
     p.add_argument("--markdown", type=Path, help="also write the tables as Markdown to this file")

@@ -20,7 +20,48 @@ def default_domain_id() -> int:
     return reserve_domain_id()
 
 
-_RESERVED: list[Any] = []  # open lock files: a reservation lasts as long as the process
+#: Where the per-domain lock files live (one namespace for every reservation on this machine).
+LOCK_DIR = os.path.join(tempfile.gettempdir(), "lipschitz_ctl-ros-domains")
+_RESERVED: list[tuple[Any, int]] = []  # (open lock file, id): a reservation lasts as long as the process
+
+
+def domain_busy(domain_id: int, participants: int = 4) -> bool:
+    """True if a DDS participant of another program already uses ``domain_id`` on this machine.
+
+    Checks the RTPS metatraffic unicast ports of the first ``participants`` participant ids
+    (7400 + 250 d + 10 + 2 i), which every Fast DDS participant binds without address reuse.
+    """
+    import socket
+
+    for i in range(participants):
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            try:
+                sock.bind(("0.0.0.0", 7400 + 250 * domain_id + 10 + 2 * i))
+            except OSError:
+                return True
+    return False
+
+
+def _claim(domain_id: int) -> Any | None:
+    """The open, exclusively ``flock``-ed lock file of ``domain_id``, or None if it is taken or busy."""
+    import fcntl
+
+    os.makedirs(LOCK_DIR, exist_ok=True)
+    f = open(os.path.join(LOCK_DIR, f"{domain_id}.lock"), "a")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.close()
+        return None
+    if domain_busy(domain_id):
+        f.close()
+        return None
+    return f
+
+
+def _candidates() -> list[int]:
+    start = os.getpid() % MAX_DOMAIN_ID
+    return [1 + (start + i) % MAX_DOMAIN_ID for i in range(MAX_DOMAIN_ID)]
 
 
 def reserve_domain_id() -> int:
@@ -29,30 +70,45 @@ def reserve_domain_id() -> int:
     Test runs (and in-process harness runs) beside each other must not share a domain: with
     localhost discovery every participant of a domain sees every other one — a second run's
     controller is then a second publisher on ``/joint_commands``, and the plant rightly refuses
-    commands. Each candidate id is claimed with an exclusive ``flock`` on a file in the temp
-    directory (released by the kernel when the process ends, even on SIGKILL); the search starts
-    at an offset derived from the pid so that concurrent runs rarely contend.
+    commands. Each candidate id is claimed with an exclusive ``flock`` on a file in
+    :data:`LOCK_DIR` (released by the kernel when the process ends, even on SIGKILL) and skipped
+    if another program's participants already use it (:func:`domain_busy`); the search starts at
+    an offset derived from the pid so that concurrent runs rarely contend. :func:`domain_lease`
+    claims from the same namespace for a shorter scope.
 
     Raises
     ------
     RuntimeError
-        If every id in 1..MAX_DOMAIN_ID is held.
+        If every id in 1..MAX_DOMAIN_ID is taken.
     """
-    import fcntl
-
     if _RESERVED:
-        return int(_RESERVED[0][1])
-    start = os.getpid() % MAX_DOMAIN_ID
-    for i in range(MAX_DOMAIN_ID):
-        did = 1 + (start + i) % MAX_DOMAIN_ID
-        f = open(os.path.join(tempfile.gettempdir(), f"lipschitz_ctl-ros-domain-{did}.lock"), "a+")
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
+        return _RESERVED[0][1]
+    for did in _candidates():
+        f = _claim(did)
+        if f is not None:
+            _RESERVED.append((f, did))
+            return did
+    raise RuntimeError(f"every ROS domain id 1..{MAX_DOMAIN_ID} is reserved by another process")
+
+
+@contextmanager
+def domain_lease() -> Iterator[int]:
+    """A domain id held exclusively until the block ends (e.g. one fault test's process graph).
+
+    Raises
+    ------
+    RuntimeError
+        If every id in 1..MAX_DOMAIN_ID is taken.
+    """
+    for did in _candidates():
+        f = _claim(did)
+        if f is None:
             continue
-        _RESERVED.append((f, did))
-        return did
+        try:
+            yield did
+        finally:
+            f.close()  # releases the lock
+        return
     raise RuntimeError(f"every ROS domain id 1..{MAX_DOMAIN_ID} is reserved by another process")
 
 

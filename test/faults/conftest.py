@@ -1,4 +1,4 @@
-"""Fixtures of the fault-injection suite: a :class:`~faults.launcher.Graph` per test on its own domain.
+"""Fixtures of the fault-injection suite: a :class:`~lipschitz_ctl.harness.processes.Graph` per test on its own domain.
 
 Every process a test starts is SIGKILLed and reaped at teardown, also when the test failed.
 """
@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from .launcher import EXE_DIR, Graph, domain_lease
+from lipschitz_ctl.harness.processes import EXE_DIR, Graph, domain_lease
 
 
 @pytest.fixture

@@ -12,9 +12,8 @@ import signal
 import subprocess
 import time
 
+from lipschitz_ctl.harness.processes import REPO, LaunchTimeout, stop_and_collect
 from msg_utils import bags
-
-from .launcher import REPO, LaunchTimeout, stop_and_collect
 
 FLUSH_S = 0.1
 #: Per-tick topics of a run (ground truth included: the plant publishes it in simulation).

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .launcher import Graph, NodeProcess, Probe
+from lipschitz_ctl.harness.processes import Graph, NodeProcess, Probe
 
 LIMITS = np.array([240.0, 40.0])
 CONSUMERS = ("observer", "estimator", "controller")

@@ -12,7 +12,7 @@ import signal
 
 import pytest
 
-from .launcher import NODES, NodeProcess, stop_and_collect
+from lipschitz_ctl.harness.processes import NODES, NodeProcess, stop_and_collect
 
 INT, TERM = signal.SIGINT, signal.SIGTERM
 #: Which signal each node gets mid-run; the two modes swap them, so every node sees both.

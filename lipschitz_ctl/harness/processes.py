@@ -1,6 +1,7 @@
 """Start the suite's node executables as real processes, watch them, signal them, clean up.
 
-The fault-injection suite's one launcher (no ``ros2 launch`` on these machines): every
+Used by the fault-injection suite (``test/faults``) and the soak benchmark
+(``benchmarks/soak.py``). The one launcher (no ``ros2 launch`` on these machines): every
 node is the colcon-installed executable (``install/lipschitz_ctl/lib/lipschitz_ctl/<node>``,
 what ``ros2 run`` runs) with ``--params-file config/ros.yaml --params-file
 config/<scenario>_nodes.yaml`` and node-qualified ``-p node:key:=value`` overrides, on its
@@ -8,8 +9,8 @@ own DDS domain with localhost discovery.
 
 API
 ---
-``domain_lease()``
-    Context manager yielding a ROS domain id no other test of this machine holds (file locks).
+``domain_lease()`` (from :mod:`.ros_env`)
+    Context manager yielding a ROS domain id no other run of this machine holds (file locks).
 ``Graph(workdir, domain_id, mode="realtime")``
     Context manager; ``start(node, name=None, env=None, **params) -> NodeProcess``; ``probe()`` (an rclpy node on
     the same domain, in this process); ``close()`` (also on exit, even when the test failed):
@@ -27,74 +28,30 @@ Every wait is bounded and raises :class:`LaunchTimeout` with the tail of the nod
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import re
 import signal
-import socket
 import subprocess
 import sys
-import tempfile
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .ros_env import domain_lease
+
+__all__ = ["EXE_DIR", "NODES", "Graph", "LaunchTimeout", "NodeProcess", "Probe", "domain_lease", "stop_and_collect"]
+
 REPO = Path(__file__).resolve().parents[2]
+#: The colcon install of a source checkout (``make setup`` builds it).
 INSTALL = REPO / "install" / "lipschitz_ctl"
 EXE_DIR = INSTALL / "lib" / "lipschitz_ctl"
 SHARE_CONFIG = INSTALL / "share" / "lipschitz_ctl" / "config"
 NODES = ("plant", "observer", "estimator", "controller", "recorder")
-#: Domain ids handed out by :func:`domain_lease` (Fast DDS's default port mapping stays below
-#: the Linux ephemeral range up to 101; the low ids are left to the rest of the test suite).
-DOMAIN_IDS = range(60, 102)
-LOCK_DIR = Path(tempfile.gettempdir()) / "lipschitz_ctl-ros-domains"
 
 
 class LaunchTimeout(AssertionError):
     """A bounded wait of the launcher ran out (the message carries the node's log tail)."""
-
-
-def domain_busy(domain_id: int, participants: int = 4) -> bool:
-    """True if a DDS participant of another program already uses ``domain_id`` on this machine.
-
-    Checks the RTPS metatraffic unicast ports of the first ``participants`` participant ids
-    (7400 + 250 d + 10 + 2 i), which every Fast DDS participant binds without address reuse.
-    """
-    for i in range(participants):
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-            try:
-                sock.bind(("0.0.0.0", 7400 + 250 * domain_id + 10 + 2 * i))
-            except OSError:
-                return True
-    return False
-
-
-@contextlib.contextmanager
-def domain_lease() -> Iterator[int]:
-    """A ROS domain id held exclusively (``flock``) by this test until the block ends.
-
-    Domains some other program's participants use (:func:`domain_busy`) are skipped too.
-    """
-    LOCK_DIR.mkdir(exist_ok=True)
-    start = os.getpid() % len(DOMAIN_IDS)
-    for k in range(len(DOMAIN_IDS)):
-        did = DOMAIN_IDS[(start + k) % len(DOMAIN_IDS)]
-        f = (LOCK_DIR / f"{did}.lock").open("a")
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        if domain_busy(did):
-            f.close()
-            continue
-        try:
-            yield did
-        finally:
-            f.close()  # releases the lock
-        return
-    raise LaunchTimeout(f"every ROS domain id in {DOMAIN_IDS} is leased by another test")
 
 
 def node_env(domain_id: int, extra: Mapping[str, str] | None = None) -> dict[str, str]:
@@ -283,12 +240,14 @@ class Graph:
         self._probes: list[Probe] = []
 
     def start(
-        self, node: str, *, name: str | None = None, env: Mapping[str, str] | None = None, **params: Any
+        self, node: str, *, name: str | None = None, env: Mapping[str, str] | None = None,
+        prefix: Sequence[str] = (), **params: Any
     ) -> NodeProcess:
         """Start executable ``node`` with ``params`` as ``-p <node>:<key>:=<value>``.
 
         ``name`` keys the process in :attr:`procs` and names its log (default: ``node``;
-        a restarted node needs a new one); ``env`` adds to the graph's environment.
+        a restarted node needs a new one); ``env`` adds to the graph's environment; ``prefix``
+        is put before the command (e.g. ``["ip", "netns", "exec", "host_a"]``).
         """
         if node not in NODES:
             raise ValueError(f"unknown node executable {node!r}; known {NODES}")
@@ -299,7 +258,7 @@ class Graph:
         if self.mode == "lockstep":
             sets["use_sim_time"] = True
         sets.update(params)
-        cmd = [str(EXE_DIR / node), "--ros-args"]
+        cmd = [*prefix, str(EXE_DIR / node), "--ros-args"]
         for f in self.params_files:
             cmd += ["--params-file", str(f)]
         for k, v in sets.items():
