@@ -37,7 +37,10 @@ def random_case(rng: np.random.Generator, n: int, kind: str) -> tuple[np.ndarray
 @pytest.mark.parametrize("kind", ["chapter2", "care"])
 @pytest.mark.parametrize("solution", ["stabilizing", "antistabilizing"])
 def test_residual_and_closed_loop(kind: str, solution: str) -> None:
-    rng = np.random.default_rng(hash((kind, solution)) % 2**32)
+    # fixed integers: hash() of strings changes from process to process (PYTHONHASHSEED)
+    seed = {("chapter2", "stabilizing"): 21, ("chapter2", "antistabilizing"): 22, ("care", "stabilizing"): 31,
+            ("care", "antistabilizing"): 32}[kind, solution]
+    rng = np.random.default_rng(seed)
     done = 0
     for _ in range(60):
         n = int(rng.integers(2, 12))
