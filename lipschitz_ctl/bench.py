@@ -66,17 +66,19 @@ def md_cell(text: Any) -> str:
 def print_result(res: BenchResult, file: Any = None) -> None:
     """Print one benchmark as a rich table."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
-    table = Table(title=res.title)
+    # escape: "[ms]" in a header or "[0, 1]" in a cell is text, not rich markup
+    table = Table(title=escape(res.title))
     for c in res.columns:
-        table.add_column(c)
+        table.add_column(escape(c))
     for row in res.rows:
-        table.add_row(*(format_cell(x) for x in row))
+        table.add_row(*(escape(format_cell(x)) for x in row))
     console = Console(file=file or sys.stdout, width=140)
     console.print(table)
     for note in res.notes:
-        console.print(f"  note: {note}")
+        console.print(f"  note: {escape(note)}")
 
 
 def markdown(results: Sequence[BenchResult]) -> str:
@@ -105,15 +107,37 @@ def available() -> dict[str, Path]:
     return {p.stem: p for p in sorted(BENCH_DIR.glob("*.py")) if not p.stem.startswith("_")}
 
 
-def load(name: str, path: Path) -> Any:
-    spec = importlib.util.spec_from_file_location(f"lipschitz_ctl_benchmarks.{name}", path)
+def _import_path(name: str, path: Path) -> Any:
+    """Import ``path`` as module ``lipschitz_ctl_benchmarks.<name>`` (registered, so dataclasses work)."""
+    qualified = f"lipschitz_ctl_benchmarks.{name}"
+    if qualified in sys.modules:
+        return sys.modules[qualified]
+    spec = importlib.util.spec_from_file_location(qualified, path)
     if spec is None or spec.loader is None:
         raise ConfigError(f"cannot load benchmark {path}")
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    sys.modules[qualified] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[qualified]
+        raise
+    return module
+
+
+def load(name: str, path: Path) -> Any:
+    module = _import_path(name, path)
     if not hasattr(module, "run"):
         raise ConfigError(f"benchmark {path} defines no run(quick=...)")
     return module
+
+
+def data_module(name: str) -> Any:
+    """A shared helper of the benchmarks, ``benchmarks/_<name>.py`` (e.g. the CAREX cases), for benchmarks and tests."""
+    path = BENCH_DIR / f"_{name}.py"
+    if not path.is_file():
+        raise ConfigError(f"no benchmark data module {path} (bench runs from a source checkout)")
+    return _import_path(f"_{name}", path)
 
 
 def run_benchmarks(names: Sequence[str] | None = None, *, quick: bool = False) -> list[BenchResult]:
