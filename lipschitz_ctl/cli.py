@@ -224,6 +224,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"lipschitz-ctl: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except ModuleNotFoundError as exc:  # ROS 2 or an extra missing (a plain pip install)
+        from .requirements import missing_requirement
+
+        hint = missing_requirement(exc)
+        if hint is None or os.environ.get("LIPSCHITZ_CTL_DEBUG"):
+            raise
+        print(f"lipschitz-ctl: error: `{args.command}` {hint.removeprefix('this ')}", file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print("lipschitz-ctl: interrupted", file=sys.stderr)
         return 130

@@ -21,11 +21,29 @@ from .errors import ConfigError
 PACKAGE = "lipschitz_ctl"
 
 
+def _installed_data_config() -> Path | None:
+    """``<prefix>/share/lipschitz_ctl/config`` as installed by pip from the wheel's data files."""
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    try:
+        files = distribution(PACKAGE).files or []
+    except PackageNotFoundError:
+        return None
+    for f in files:
+        if tuple(f.parts[-4:-1]) == ("share", PACKAGE, "config"):
+            path = Path(str(f.locate())).resolve().parent
+            if path.is_dir():
+                return path
+    return None
+
+
 def config_dir() -> Path:
     """Directory holding the shipped YAML files.
 
     Order: ``$LIPSCHITZ_CTL_CONFIG_DIR``; the source tree's ``config/`` (an
-    editable install or a checkout); the ament share directory (colcon install).
+    editable install or a checkout); the data files of a pip-installed wheel
+    (``<prefix>/share/lipschitz_ctl/config``); the ament share directory
+    (colcon install).
     """
     env = os.environ.get("LIPSCHITZ_CTL_CONFIG_DIR")
     if env:
@@ -33,6 +51,9 @@ def config_dir() -> Path:
     source = Path(__file__).resolve().parents[1] / "config"
     if source.is_dir():
         return source
+    installed = _installed_data_config()
+    if installed is not None:
+        return installed
     try:
         from ament_index_python.packages import get_package_share_directory
 
