@@ -507,10 +507,12 @@ class BaseLinkTrace:
 class AdaptiveBaseController:
     """The adaptive control law (5.79) with the robust term (5.97) for the base link (5.102).
 
-    tau1 = -K_v e_v + Y1 theta^*_hat + Y2 phi^*_hat + delta_tau, i.e.
-    -K_v e_v + I_hat qr_ddot + dI_hat/dt (qd1 + qr_dot)/2 + fv_hat qd1 + fc_hat sgn(qd1) - d_hat + delta_tau,
+    ::
 
-    delta_tau = -(k_dtheta ||Y1|| + k_ddtheta ||Y2|| + k_d) e_v / max(|e_v|, eps0)   (5.97).
+        tau1 = -K_v e_v + Y1 theta^*_hat + Y2 phi^*_hat + delta_tau, i.e.
+        -K_v e_v + I_hat qr_ddot + dI_hat/dt (qd1 + qr_dot)/2 + fv_hat qd1 + fc_hat sgn(qd1) - d_hat + delta_tau,
+
+        delta_tau = -(k_dtheta ||Y1|| + k_ddtheta ||Y2|| + k_d) e_v / max(|e_v|, eps0)   (5.97).
 
     Parameters
     ----------
@@ -519,7 +521,7 @@ class AdaptiveBaseController:
     gamma, Kv
         Gamma (e_v = e_dot + Gamma e) and K_v of (5.79), both > 0.
     k_delta_theta, k_delta_theta_dot, k_d, eps0
-        Constants of (5.97): bounds (5.76), (5.77), k_d = sup |d|, eps0 > 0.
+        Constants of (5.97): bounds (5.76), (5.77), ``k_d = sup |d|``, eps0 > 0.
     sign_smoothing
         v_s of tanh(v / v_s) in Y1 (> 0).
     """
@@ -563,7 +565,7 @@ class AdaptiveBaseController:
         )
 
     def robust_term(self, y1: FloatArray, y2: FloatArray, e_v: float) -> float:
-        """delta_tau of (5.97) (scalar e_v, so ||e_v|| = |e_v|)."""
+        """delta_tau of (5.97) (scalar e_v, so ``||e_v|| = |e_v|``)."""
         return self._robust(float(np.linalg.norm(y1)), float(np.linalg.norm(y2)), e_v)
 
     def _robust(self, norm_y1: float, norm_y2: float, e_v: float) -> float:
@@ -601,9 +603,11 @@ class AdaptiveBaseController:
 class IdealBaseController:
     """The ideal non-adaptive controller (5.107) with the robust friction term (5.109).
 
-    tau1 = dI/dt qd1 - d_bar + I qdd_d1 - 2 I xi omega_n e_dot - I omega_n^2 e + delta_tau1,
-    delta_tau1 = -e_dot / (|e_dot| + eps) mu,
-    mu = (1 + p3/p2)(F_v2 |qd2| + F_c2) + F_v1 |qd1| + F_c1.
+    ::
+
+        tau1 = dI/dt qd1 - d_bar + I qdd_d1 - 2 I xi omega_n e_dot - I omega_n^2 e + delta_tau1,
+        delta_tau1 = -e_dot / (|e_dot| + eps) mu,
+        mu = (1 + p3/p2)(F_v2 |qd2| + F_c2) + F_v1 |qd1| + F_c1.
 
     I, dI/dt (5.103) and d_bar (5.106) are computed, as in the experiment, from
     the measured elbow angle and drive velocities, the elbow torque and the known

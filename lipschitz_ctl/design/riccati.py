@@ -105,7 +105,7 @@ class AreSolution:
     closed_loop_eigenvalues
         Eigenvalues of A + RP.
     axis_distance
-        min |Re λ| over the eigenvalues of the balanced Hamiltonian (2.5), relative
+        min ``|Re λ|`` over the eigenvalues of the balanced Hamiltonian (2.5), relative
         to its 1-norm: how hyperbolic H is, independent of the problem's scaling.
         Below about √eps ≈ 1.5e-8 the solution is stabilizing (anti-stabilizing)
         only to working precision: H is within rounding of a Hamiltonian with
@@ -140,7 +140,7 @@ def symplectic_scaling(A: FloatArray, R: FloatArray, Q: FloatArray) -> FloatArra
     D⁻¹PD⁻¹ (see :func:`solve_are_details`). As in scipy's
     ``solve_continuous_are(balanced=True)`` (after Benner, "Symplectic balancing
     of Hamiltonian matrices", SIAM J. Sci. Comput. 22(5), 2001): LAPACK's
-    xGEBAL balances |H| with its diagonal removed (the diagonal does not change
+    xGEBAL balances ``|H|`` with its diagonal removed (the diagonal does not change
     under a diagonal similarity), and the 2n scalings t are projected on the
     symplectic form, dᵢ = 2^round(log₂(tᵢ/t_{n+i})/2). The projection is
     repeated on the scaled matrix until it no longer changes (at most 8 rounds),

@@ -1,7 +1,7 @@
 """Smooth projection onto a box of parameters (5.90)-(5.92) and the projected gradient law (5.93).
 
-The set Pi = {theta : |theta_i - rho_i| < sigma_i} (5.90) is approached from
-inside by the convex function (5.91)
+The set ``Pi = {theta : |theta_i - rho_i| < sigma_i}`` (5.90) is approached from
+inside by the convex function (5.91)::
 
     P(theta) = (2 / eps) [ sum_i |(theta_i - rho_i) / sigma_i|^q - 1 + eps ],
 
@@ -147,7 +147,7 @@ class SmoothProjection:
         return (2.0 / self.eps) * self.q * np.sign(z) * np.abs(z) ** (self.q - 1.0) / self.sigma
 
     def in_box(self, theta: FloatArray) -> bool:
-        """Whether |theta_i - rho_i| < sigma_i for all i (5.90)."""
+        """Whether ``|theta_i - rho_i| < sigma_i`` for all i (5.90)."""
         return bool(np.all(np.abs(theta - self.rho) < self.sigma))
 
     def check_initial(self, theta0: Any) -> FloatArray:
@@ -203,7 +203,7 @@ class SmoothProjection:
         """Pull ``theta`` back onto {P = 1} along the weighted normal if a discrete step left {P <= 1}.
 
         The point moves to theta - lambda W nabla S(theta), W = diag(``weights``)
-        (the diagonal of Gamma_1; all ones if None), S = sum |z_i|^q, with the
+        (the diagonal of Gamma_1; all ones if None), ``S = sum |z_i|^q``, with the
         smallest lambda >= 0 that gives S = 1 - eps/2 ({P = 1}). S along that
         line is convex in lambda, so Newton's method from lambda = 0 increases
         monotonically to that root. Coordinates with a zero weight never move.

@@ -70,7 +70,7 @@ class TVEstimate:
     reset
         Whether the window was reset at this step.
     reset_jump
-        max |theta^*_hat(t_r) - Lambda(t_r, t_prev) theta_hat(t_r^-)| at a reset (0 otherwise):
+        ``max |theta^*_hat(t_r) - Lambda(t_r, t_prev) theta_hat(t_r^-)|`` at a reset (0 otherwise):
         the discontinuity (5.54)-(5.55) shows is zero.
     """
 
@@ -393,8 +393,8 @@ class RegressorGenerator:
     companion matrix Lambda_c of the Hurwitz filter polynomial
     Lambda(s) = s^n + lambda_{n-1} s^{n-1} + ... + lambda_0 (5.13), so that
     phi = [alpha_{n-1}(s)/Lambda(s) u; -alpha_{n-1}(s)/Lambda(s) y] (5.14), and
-    z = s^n/Lambda(s) y = y + lambda^T phi2 (5.9), giving z = theta^{*T} phi (5.15d)
-    and y = theta_lambda^{*T} phi (5.15c).
+    z = s^n/Lambda(s) y = y + lambda^T phi2 (5.9), giving ``z = theta^{*T} phi`` (5.15d)
+    and ``y = theta_lambda^{*T} phi`` (5.15c).
 
     Parameters
     ----------

@@ -5,7 +5,7 @@ x ∈ R² measured, z ∈ R² unmeasured, θ = [θ₁, θ₂] unknown (true [2, 
     ẋ = Mx + hu + h(f_θᵀ(x)θ + f_zᵀ(x)z + θᵀG_z(x)z),   ż = a_z(x) + B_z(x)z     (4.49)
 
 with M = [[0, 1], [0, 0]], h = [0, 1], d = 0, f_θ = [x₂, x₁], f_z = [x₂, 0],
-G_z = [[x₁/(2 - e^{-|x₂|}), 5], [x₂/(2 - e^{-|x₁|}), 0]], a_z = [x₁ + x₂, x₂],
+``G_z = [[x₁/(2 - e^{-|x₂|}), 5], [x₂/(2 - e^{-|x₁|}), 0]]``, a_z = [x₁ + x₂, x₂],
 B_z = diag(-1.5 - cos x₁, -1.5 - sin x₂).
 """
 
@@ -39,7 +39,7 @@ def f_z(x: FloatArray) -> FloatArray:
 
 
 def G_z(x: FloatArray) -> FloatArray:
-    """G_z(x) of (4.49a): [[x₁/(2 - e^{-|x₂|}), 5], [x₂/(2 - e^{-|x₁|}), 0]]."""
+    """G_z(x) of (4.49a): ``[[x₁/(2 - e^{-|x₂|}), 5], [x₂/(2 - e^{-|x₁|}), 0]]``."""
     return np.array(
         [
             [x[0] / (2.0 - np.exp(-abs(x[1]))), 5.0],

@@ -11,7 +11,7 @@ with viscous + Coulomb friction ``f_i = f_vi qd_i + f_ci sgn(qd_i)`` on both
 joints (5.105). For integration the sign is smoothed, ``sgn(v) ~ tanh(v / v_s)``
 with ``v_s = sign_smoothing`` (0.01 rad/s by default): the exact sign makes the
 right-hand side discontinuous at rest, a fixed-step integrator then chatters;
-at the speeds of the experiment (|qd2| ~ 6-20 rad/s, |qd1| up to 1.57 rad/s)
+at the speeds of the experiment (``|qd2|`` ~ 6-20 rad/s, ``|qd1|`` up to 1.57 rad/s)
 tanh(v/v_s) equals sgn(v) to machine precision except within a few v_s of zero.
 
 Seen from the base link the arm is the 1-DOF system (5.102)
