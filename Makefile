@@ -1,11 +1,11 @@
 # make run  — the main job, end to end (does its own set-up)
-# make test — lint (ruff), type check (mypy on the library) and the whole pytest suite
+# make test — lint (ruff), type check (mypy on the library), API docs (Sphinx, warnings as errors), pytest
 VENV  := .venv
 BIN   := $(VENV)/bin
 STAMP := $(VENV)/.setup-stamp
 SRC   := $(shell find lipschitz_ctl msg_utils -name '*.py') setup.py setup.cfg package.xml $(wildcard config/*.yaml)
 
-.PHONY: setup run test lint typecheck pytest clean
+.PHONY: setup run test lint typecheck docs pytest dist clean
 
 setup: $(STAMP)
 
@@ -19,15 +19,24 @@ run: setup
 	$(BIN)/lipschitz-ctl run megatorque --mode lockstep --seconds 30 --bag bags --out out/megatorque
 
 lint: setup
-	$(BIN)/ruff check lipschitz_ctl msg_utils test benchmarks
+	$(BIN)/ruff check lipschitz_ctl msg_utils test benchmarks docs/api
 
 typecheck: setup
 	$(BIN)/mypy lipschitz_ctl msg_utils
 
+# API reference (Sphinx + numpydoc) from the docstrings; warnings are errors, -E re-reads every
+# docstring so an incremental build cannot hide one.
+docs: setup
+	$(BIN)/sphinx-build -E -W --keep-going -q -b html docs/api docs/api/_build/html
+
 pytest: setup
 	bash scripts/pytest.sh
 
-test: lint typecheck pytest
+test: lint typecheck docs pytest
+
+# wheel + sdist for pip users (dist/)
+dist: setup
+	$(BIN)/python -m build --outdir dist .
 
 clean:
-	rm -rf build install log out .mypy_cache .ruff_cache .pytest_cache
+	rm -rf build install log out dist .mypy_cache .ruff_cache .pytest_cache docs/api/_build docs/api/_generated
