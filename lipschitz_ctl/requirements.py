@@ -1,8 +1,9 @@
 """What an optional part of the package needs, said in one line when it is missing.
 
 The design library and the offline CLI need only the ``[project]`` dependencies.
-ROS 2 (rclpy and the message packages) comes from a ROS 2 Jazzy install or its
-PyPI wheels (``requirements-ros.txt``); the bag tooling from the ``[ros]`` extra.
+Chapter 3's LMI route needs the ``[lmi]`` extra (cvxpy), the bag tooling the
+``[ros]`` extra; ROS 2 (rclpy and the message packages) comes from a ROS 2 Jazzy
+install or its PyPI wheels (``requirements-ros.txt``).
 A command that needs one of them and does not find it ends with one line on
 stderr naming what to install, not with a traceback.
 """
@@ -17,7 +18,7 @@ ROS_MODULES = frozenset({
 })
 
 #: Python module → the extra of this package that provides it.
-EXTRA_MODULES = {"rosbags": "ros", "mcap": "ros", "mcap_ros2": "test"}
+EXTRA_MODULES = {"cvxpy": "lmi", "clarabel": "lmi", "scs": "lmi", "rosbags": "ros", "mcap": "ros", "mcap_ros2": "test"}
 
 
 def missing_requirement(exc: BaseException) -> str | None:

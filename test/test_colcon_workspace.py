@@ -21,7 +21,7 @@ from lipschitz_ctl.node_launcher import NODES
 REPO = Path(__file__).resolve().parents[1]
 COLCON = Path(sys.executable).parent / "colcon"
 SKIP = {".git", ".venv", "build", "install", "log", "out", "__pycache__", ".mypy_cache", ".ruff_cache",
-        ".pytest_cache", "_build", "bags"}
+        ".pytest_cache", "_build", "_generated", "bags"}
 
 
 def _colcon(ws: Path, *args: str) -> subprocess.CompletedProcess[str]:

@@ -57,9 +57,10 @@ def test_wheel_and_sdist_contents(dist: Path) -> None:
     assert f"{data}/lipschitz_ctl/package.xml" in names
     assert f"{data}/lipschitz_ctl/config/flexible-link.yaml" in names
     assert "lipschitz_ctl/design/riccati.py" in names and "msg_utils/bags.py" in names
-    for dep in ("numpy", "scipy", "control", "cvxpy", "matplotlib", "PyYAML", "rich"):
+    for dep in ("numpy", "scipy", "control", "matplotlib", "PyYAML", "rich"):
         assert f"Requires-Dist: {dep}>=" in meta
     assert 'Requires-Dist: rosbags>=0.10; extra == "ros"' in meta
+    assert 'Requires-Dist: cvxpy>=1.4; extra == "lmi"' in meta
     requires = [line for line in meta.splitlines() if line.startswith("Requires-Dist:")]
     assert not any("rclpy" in r or r.startswith("Requires-Dist: ros-") for r in requires)  # ROS 2 comes from ROS
     assert "lipschitz-ctl = lipschitz_ctl.cli:main" in scripts
@@ -135,6 +136,7 @@ def test_library_call_from_the_wheel(fresh_venv: Path) -> None:
     ("cmd", "needs"),
     [(("lipschitz-ctl", "run", "megatorque", "--seconds", "1"), "needs ROS 2 Jazzy (no module named 'rclpy')"),
      (("lipschitz-ctl", "replay", "bags/none"), "needs the [ros] extra (no module named 'rosbags')"),
+     (("lipschitz-ctl", "design", "large-scale-lmi"), "needs the [lmi] extra (no module named 'cvxpy')"),
      (("plant",), "needs ROS 2 Jazzy (no module named 'rclpy')"),
      (("recorder",), "needs ROS 2 Jazzy (no module named 'rclpy')")],
 )

@@ -15,31 +15,24 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..config import get
 from ..controllers.decentralized import DecentralizedController
-from ..design.decentralized import (
-    AreTuning,
-    LargeScaleSystem,
-    LmiOptions,
-    are_conditions,
-    certify_gains,
-    design_are,
-    design_lmi,
-    largest_alpha_are,
-)
+from ..design.decentralized import AreTuning, LargeScaleSystem, are_conditions, design_are, largest_alpha_are
 from ..design.decentralized.are_route import prefeedback_gains
-from ..design.decentralized.lmi_route import step1_matrix
 from ..design.decentralized.system import split_block_diag
 from ..errors import ConfigError, LipschitzCtlError
 from ..integrators import rk4_step
 from ..models.large_scale import LargeScalePlant, example_3_1, lightly_damped
 from . import plotting
 from .base import Comparison, Scenario, ScenarioResult
+
+if TYPE_CHECKING:
+    from ..design.decentralized.lmi_route import LmiOptions
 
 FloatArray = NDArray[np.float64]
 
@@ -127,6 +120,8 @@ def tunings_from_config(items: Any, where: str) -> list[AreTuning]:
 
 def lmi_options(cfg: Mapping[str, Any], *, margin: float | None = None) -> LmiOptions:
     """LmiOptions from the ``lmi`` section."""
+    from ..design.decentralized.lmi_route import LmiOptions  # cvxpy: the [lmi] extra
+
     lc = get(cfg, "lmi")
     return LmiOptions(
         margin=float(lc["margin"] if margin is None else margin),
@@ -309,6 +304,8 @@ def design_large_scale_are(cfg: Mapping[str, Any]) -> dict[str, Any]:
     _plant, system, d = _are_design(cfg)
     out = d.as_dict()
     if bool(cfg.get("certificate", {}).get("enabled", False)):
+        from ..design.decentralized import certify_gains  # cvxpy: the [lmi] extra
+
         cert = certify_gains(system, d.K_D, d.L_D, margin=float(get(cfg, "certificate.margin")))
         out["certificate_3_21"] = cert.as_dict()
     return out
@@ -366,12 +363,17 @@ def simulate_large_scale_are(cfg: Mapping[str, Any], out: Path) -> ScenarioResul
 
 # ---------------------------------------------------------------- LMI route
 def _lmi_design(cfg: Mapping[str, Any], plant: LargeScalePlant) -> tuple[LargeScaleSystem, Any]:
+    from ..design.decentralized import design_lmi  # cvxpy: the [lmi] extra
+
     system = system_of(plant)
     return system, design_lmi(system, lmi_options(cfg))
 
 
 def design_large_scale_lmi(cfg: Mapping[str, Any]) -> dict[str, Any]:
     """``design large-scale-lmi``: K_D, L_D, gamma_i, beta_i, alpha_certified, status, margins; certificates."""
+    from ..design.decentralized import certify_gains  # cvxpy: the [lmi] extra
+    from ..design.decentralized.lmi_route import step1_matrix
+
     plant = plant_from_config(cfg, variant="example")
     system, d = _lmi_design(cfg, plant)
     out = d.as_dict()
@@ -497,6 +499,8 @@ def _prefeedback_tunings(cfg: Mapping[str, Any], system: LargeScaleSystem) -> li
 
 def design_large_scale_diverging(cfg: Mapping[str, Any]) -> dict[str, Any]:
     """``design large-scale-diverging``: open-loop thresholds and what each route certifies."""
+    from ..design.decentralized import certify_gains, design_lmi  # cvxpy: the [lmi] extra
+
     plant = plant_from_config(cfg, variant="diverging")
     system = system_of(plant)
     alpha = float(max(plant.alpha))

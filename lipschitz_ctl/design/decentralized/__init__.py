@@ -5,13 +5,30 @@
   Remarks 3.7/3.12/3.13, Lemmas 3.7/3.8;
 * :mod:`.lmi_route` — the two-step LMI route (§3.2): (3.28)-(3.31), (3.40)/(3.41);
 * :mod:`.certificate` — the closed-loop LMI (3.21) for given gains.
+
+The LMI route and the certificate use cvxpy (``pip install 'lipschitz_ctl[lmi]'``);
+they are imported on first use, so the ARE route needs only numpy/scipy/control.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
 from .are_route import AreDesign, AreTuning, are_conditions, design_are, gamma_are, largest_alpha_are
-from .certificate import GainCertificate, certify_gains, closed_loop_matrix
 from .conditions import ConditionCheck
-from .lmi_route import LmiDesign, LmiOptions, design_lmi
 from .system import LargeScaleSystem, Subsystem
+
+# The LMI route and the (3.21) certificate need cvxpy (the [lmi] extra): imported on first use, so the
+# ARE route works without it.
+_LAZY = {
+    "GainCertificate": ".certificate",
+    "certify_gains": ".certificate",
+    "closed_loop_matrix": ".certificate",
+    "LmiDesign": ".lmi_route",
+    "LmiOptions": ".lmi_route",
+    "design_lmi": ".lmi_route",
+}
 
 __all__ = [
     "AreDesign",
@@ -30,3 +47,13 @@ __all__ = [
     "gamma_are",
     "largest_alpha_are",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_LAZY])
