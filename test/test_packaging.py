@@ -9,6 +9,7 @@ path, and runs what a control researcher runs there.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import tarfile
@@ -23,6 +24,7 @@ import tomllib
 from lipschitz_ctl.node_launcher import NODES
 
 REPO = Path(__file__).resolve().parents[1]
+CACHE = Path.home() / ".cache" / "pip"  # pip's own cache, reused (no download twice)
 PYPROJECT = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
 
 
@@ -71,6 +73,12 @@ def test_wheel_and_sdist_contents(dist: Path) -> None:
         assert path in members, path
 
 
+def _clean_env(root: Path) -> dict[str, str]:
+    """The environment of a fresh shell: nothing of this checkout or of a colcon workspace on the path."""
+    keep = {k: v for k, v in os.environ.items() if k.startswith(("PIP_", "LANG", "LC_")) or k in ("TMPDIR",)}
+    return {**keep, "PATH": str(root / "venv" / "bin") + ":/usr/bin:/bin", "HOME": str(root)}
+
+
 @pytest.fixture(scope="module")
 def fresh_venv(dist: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("fresh")
@@ -78,14 +86,15 @@ def fresh_venv(dist: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     py = root / "venv" / "bin" / "python"
     wheel = next(dist.glob("*.whl"))
     subprocess.run([str(py), "-m", "pip", "install", "--quiet", "--no-compile", "--disable-pip-version-check",
-                    str(wheel)], check=True, capture_output=True, timeout=900, cwd=root)
+                    str(wheel)], check=True, capture_output=True, timeout=900, cwd=root,
+                   env={**_clean_env(root), "PIP_CACHE_DIR": os.environ.get("PIP_CACHE_DIR", str(CACHE))})
     return root
 
 
 def _run(root: Path, *cmd: str) -> subprocess.CompletedProcess[str]:
     exe = root / "venv" / "bin" / cmd[0]
     return subprocess.run([str(exe), *cmd[1:]], capture_output=True, text=True, timeout=600, cwd=root,
-                          env={"PATH": str(root / "venv" / "bin") + ":/usr/bin:/bin", "HOME": str(root)})
+                          env=_clean_env(root))
 
 
 def test_fresh_venv_has_no_ros_and_no_source_tree(fresh_venv: Path) -> None:
