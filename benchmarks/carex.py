@@ -9,6 +9,7 @@ Times are the best of a few calls each; the ratio is scipy's time over ours.
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,7 @@ def _short(reason: str, width: int = 70) -> str:
 
 
 def run(quick: bool = False) -> BenchResult:
+    load = os.getloadavg()[0]
     cc = data_module("carex_cases")
     target = cc.RESIDUAL_TARGET
     rows = []
@@ -73,7 +75,8 @@ def run(quick: bool = False) -> BenchResult:
             "target: every case scipy solves, and more; >= 19/20 at residual < 1e-10",
             "axis distance: min |Re λ| of the balanced Hamiltonian / its 1-norm; case 10 (CAREX 11) has exact "
             "double eigenvalues ±i, so its solution is stabilizing only to working precision (as scipy's)",
-            "times: best of 3 calls (1 for n > 200), both solvers interleaved in one process",
+            f"times: best of 3 calls (1 for n > 200), both solvers interleaved in one process; 1-min load average "
+            f"at the start {load:.1f} on {os.cpu_count()} cores (a loaded machine slows scipy's small cases most)",
         ],
     )
 
