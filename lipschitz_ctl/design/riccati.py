@@ -141,8 +141,9 @@ def symplectic_scaling(A: FloatArray, R: FloatArray, Q: FloatArray) -> FloatArra
     ``solve_continuous_are(balanced=True)`` (after Benner, "Symplectic balancing
     of Hamiltonian matrices", SIAM J. Sci. Comput. 22(5), 2001): LAPACK's
     xGEBAL balances ``|H|`` with its diagonal removed (the diagonal does not change
-    under a diagonal similarity), and the 2n scalings t are projected on the
-    symplectic form, dᵢ = 2^round(log₂(tᵢ/t_{n+i})/2). The projection is
+    under a diagonal similarity) as T⁻¹|H|T, T = diag(t), and the 2n scalings are
+    projected on the symplectic form, dᵢ = 2^round(log₂(t_{n+i}/tᵢ)/2) (S ≈ T⁻¹
+    in the geometric mean of both halves). The projection is
     repeated on the scaled matrix until it no longer changes (at most 8 rounds),
     since one round of a non-structured balancing followed by a projection can
     leave the result unbalanced.
