@@ -11,8 +11,9 @@ Subpackages: :mod:`~lipschitz_ctl.design.bounds` (Ch. 6),
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
+
+from .. import lazy_exports
 
 # Eager: the function ``delta`` shares its name with the submodule ``delta``; binding it here
 # (after the submodule is imported) makes ``lipschitz_ctl.design.delta`` the function.
@@ -49,10 +50,8 @@ __all__ = sorted([*_EXPORTS, "DeltaResult", "delta", "delta_controllability", "d
 
 
 def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name], __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return lazy_exports.resolve(__name__, _EXPORTS, name)
 
 
 def __dir__() -> list[str]:
-    return sorted([*globals(), *_EXPORTS])
+    return lazy_exports.names(globals(), _EXPORTS)

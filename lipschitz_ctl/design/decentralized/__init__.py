@@ -12,9 +12,9 @@ they are imported on first use, so the ARE route needs only numpy/scipy/control.
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
 
+from ... import lazy_exports
 from .are_route import AreDesign, AreTuning, are_conditions, design_are, gamma_are, largest_alpha_are
 from .conditions import ConditionCheck
 from .system import LargeScaleSystem, Subsystem
@@ -50,10 +50,8 @@ __all__ = [
 
 
 def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name], __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return lazy_exports.resolve(__name__, _LAZY, name)
 
 
 def __dir__() -> list[str]:
-    return sorted([*globals(), *_LAZY])
+    return lazy_exports.names(globals(), _LAZY)
