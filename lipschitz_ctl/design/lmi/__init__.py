@@ -1,0 +1,1 @@
+"""LMI syntheses and certificates for Lipschitz systems beyond Chapter 2 (cvxpy + Clarabel)."""
