@@ -136,6 +136,11 @@ def certify_output_feedback(
     return _largest_fixed(loop_of, start, rtol)[0]
 
 
+def sampled_method(bounds: NonlinearityBounds, method: Method) -> Method:
+    """The description of Φ the sampled re-check uses: the structured one whenever a Jacobian box is known."""
+    return "structured" if bounds.has_jacobian else method
+
+
 def run_method(
     plant: PlantSpec, method: Method, factor: float, *, alpha: float = 0.0, rtol: float = 5e-3, sampled: bool = True
 ) -> MethodResult:
@@ -157,8 +162,16 @@ def run_method(
     def ch_of(s: float) -> Channel:
         return channel(plant.bounds, method, s)
 
+    # The sampled re-check of a design uses the sharpest description of Φ known (the Jacobian box
+    # when there is one): it certifies the gains, whatever class they were designed for; the
+    # n-dimensional channels of the other classes also make Clarabel fail on the RK4-stage loops.
+    s_method: Method = sampled_method(plant.bounds, method)
+
+    def ch_sampled(s: float) -> Channel:
+        return channel(plant.bounds, s_method, s)
+
     loops: dict[str, LoopResult] = {}
-    notes: list[str] = []
+    notes: list[str] = [f"sampled-data re-check with the {s_method} description of Φ"]
     for prob in PROBLEMS:
         norms: dict[str, float] = {}
         if L is not None and prob != "state-feedback":
@@ -174,7 +187,7 @@ def run_method(
         need_ok = (prob != "observer" or L is not None) and (prob != "state-feedback" or K is not None) and (
             prob != "output-feedback" or (K is not None and L is not None))
         if sampled and need_ok:
-            g_s = certify_gains_sampled(plant, prob, K, L, ch_of, start=max(g_c, 1e-3), rtol=rtol)
+            g_s = certify_gains_sampled(plant, prob, K, L, ch_sampled, start=max(g_c, 1e-3), rtol=rtol)
         loops[prob] = LoopResult(g_c, g_s, norms)
     if K is None or L is None:
         notes.append("a synthesis was infeasible even at the smallest γ probed")
@@ -230,7 +243,7 @@ def thesis_route(plant: PlantSpec, *, T_o: FloatArray | None = None, T_c: FloatA
     # The printed gains are certified at the sample period with the best description of Φ available
     # (structured if a Jacobian box is known): the thesis's own class ‖T⁻¹ΔΦ‖ ≤ γ′‖T⁻¹Δx‖ couples all
     # stage increments of the RK4 step and is numerically ill-posed for Clarabel.
-    best: Method = "structured" if plant.bounds.has_jacobian else "lipschitz"
+    best = sampled_method(plant.bounds, "lipschitz")
 
     def ch_of(s: float) -> Channel:
         return channel(plant.bounds, best, s)

@@ -35,10 +35,10 @@ from .nonlinearity import Method, NonlinearityBounds
 FloatArray = NDArray[np.float64]
 Kind = Literal["continuous", "discrete"]
 
-#: Solvers for probes: Clarabel, then SCS only if Clarabel fails numerically (it does on some sampled
-#: loops with full n-dimensional channels; an "infeasible" from Clarabel ends the probe). The
-#: certificate is the eigenvalue re-check at the returned point either way.
-PROBE_SOLVERS: tuple[str, ...] = ("CLARABEL", "SCS")
+#: Solvers for probes: Clarabel only. SCS's fallback costs seconds per probe on the near-boundary
+#: problems a bisection makes; a probe that fails only costs a bisection step, and the certificate
+#: is the eigenvalue re-check at the returned point either way.
+PROBE_SOLVERS: tuple[str, ...] = ("CLARABEL",)
 
 #: A computed λ_max must be below −EIG_RTOL·‖M‖ to count as negative (eigenvalue rounding).
 EIG_RTOL = 1e-13
@@ -260,19 +260,22 @@ def certify_loop(
     loop: QcLoop,
     *,
     alpha: float = 0.0,
-    margin: float = 1e-5,
     solvers: Sequence[str] = PROBE_SOLVERS,
 ) -> LoopCertificate:
-    """Search P ⪰ I, τ ≥ 0 (and σ ≥ 0 if the loop has an exogenous input, minimizing σ) for the certificate.
+    """Best certificate: minimize t subject to (matrix) ⪯ tI, tr P = n_z, P ⪰ 0, τ ≥ 0, σ ≥ 0.
 
-    Never raises on an infeasible loop: returns ``certified=False`` with the
-    solver's status, so bisections can probe.
+    Always feasible (t is free), which interior-point solvers handle far more
+    robustly near the boundary than a strict feasibility problem; the loop is
+    certified iff the eigenvalue re-check at the optimum is negative. Never
+    raises on a loop that is not certified: returns ``certified=False`` with
+    the solver's status, so bisections can probe.
     """
     nz, nxi = loop.nz, loop.nxi
     P = cp.Variable((nz, nz), symmetric=True)
     forms = loop.forms()
     tau = cp.Variable(len(forms), nonneg=True)
     sig = cp.Variable(nonneg=True)
+    t = cp.Variable()
     D = loop.pad(loop.dyn)
     Ez, Ew = loop.state_block(), loop.input_block()
     c = rate_factor(loop, alpha)
@@ -287,15 +290,15 @@ def certify_loop(
     norms = [max(float(np.linalg.norm(F, 2)), 1e-300) for F in forms]
     for k, F in enumerate(forms):
         M = M + tau[k] * (F / norms[k])
-    cons = [P >> np.eye(nz), sym(M) << -margin * np.eye(nxi)]
-    prob = cp.Problem(cp.Minimize(sig if loop.nw else 0), cons)
+    cons = [P >> 0, cp.trace(P) == nz, sym(M) << t * np.eye(nxi), t >= -1.0]
+    prob = cp.Problem(cp.Minimize(t + (1e-9 * sig if loop.nw else 0)), cons)
     try:
         info = solve(prob, what=f"{loop.kind} loop certificate", solvers=solvers)
     except InfeasibleError as exc:
         return LoopCertificate(False, None, (), 0.0, float("nan"), float("nan"), exc.status, None)
     Pv = np.asarray(P.value, dtype=float)
     Pv = 0.5 * (Pv + Pv.T)
-    taus = tuple(max(float(t), 0.0) / nk for t, nk in zip(np.asarray(tau.value, dtype=float).ravel(), norms,
+    taus = tuple(max(float(v), 0.0) / nk for v, nk in zip(np.asarray(tau.value, dtype=float).ravel(), norms,
                                                             strict=True))
     sv = max(float(sig.value), 0.0) if loop.nw and sig.value is not None else 0.0
     ok, lam, pmin = recheck(loop, Pv, taus, sv, alpha)
