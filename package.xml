@@ -21,6 +21,7 @@
   <exec_depend>python3-rich</exec_depend>
   <exec_depend>python3-control-pip</exec_depend>
   <exec_depend>python3-cvxpy-pip</exec_depend>
+  <exec_depend>python3-sympy</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
 

@@ -32,13 +32,19 @@ EXIT_USAGE = 2
 Handler = Callable[[argparse.Namespace], int]
 
 #: Modules that each add one subcommand through ``add_command(subparsers)``.
-EXTRA_COMMAND_MODULES = ("lipschitz_ctl.replay", "lipschitz_ctl.report", "lipschitz_ctl.bench")
+EXTRA_COMMAND_MODULES = (
+    "lipschitz_ctl.replay", "lipschitz_ctl.report", "lipschitz_ctl.bench", "lipschitz_ctl.certify",
+)
 
 
 def _print_json(value: Any) -> None:
+    sys.stdout.write(_json_text(value) + "\n")
+
+
+def _json_text(value: Any) -> str:
     from .scenarios.base import dumps
 
-    sys.stdout.write(dumps(value) + "\n")
+    return dumps(value)
 
 
 def _scenario_config(args: argparse.Namespace) -> dict[str, Any]:
@@ -54,8 +60,8 @@ def _scenario_config(args: argparse.Namespace) -> dict[str, Any]:
     return load_scenario_config(scenario.name, config_file=args.config, overrides=overrides)
 
 
-def _add_config_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="scenario name (see `lipschitz-ctl list`)")
+def _add_config_args(p: argparse.ArgumentParser, *, scenario_optional: bool = False) -> None:
+    p.add_argument("scenario", nargs="?" if scenario_optional else None, help="scenario name (see `lipschitz-ctl list`)")
     p.add_argument("--config", type=Path, help="YAML file replacing config/<scenario>.yaml")
     p.add_argument(
         "--set",
@@ -112,6 +118,14 @@ def cmd_list(args: argparse.Namespace) -> int:
 def cmd_design(args: argparse.Namespace) -> int:
     from .scenarios import get_scenario
 
+    if args.system is not None:  # a user's plant from YAML (LMI designs, lipschitz_ctl.certify)
+        from .certify import design_system
+
+        result = design_system(args.system, gain_bound=args.gain_bound, method=args.method)
+        _print_json(result) if args.json else print(_json_text(result))
+        return 0
+    if not args.scenario:
+        raise ConfigError("give a scenario name or --system FILE.yaml")
     scenario = get_scenario(args.scenario)
     if scenario.design is None:
         raise ConfigError(f"scenario {scenario.name!r} has no design step; try `simulate`")
@@ -178,8 +192,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("design", help="compute a scenario's gains and conditions", formatter_class=fmt,
                        epilog="examples:\n  lipschitz-ctl design flexible-link --json\n"
-                       "  lipschitz-ctl design flexible-link --set observer.eta=0.2")
-    _add_config_args(p)
+                       "  lipschitz-ctl design flexible-link --set observer.eta=0.2\n"
+                       "  lipschitz-ctl design --system config/systems/flexible_link.yaml")
+    _add_config_args(p, scenario_optional=True)
+    p.add_argument("--system", type=Path, help="design for a system YAML file (A, B, C, Φ) with the LMI methods")
+    p.add_argument("--gain-bound", type=float, default=10.0, help="with --system: gains ≤ this × reference norms")
+    p.add_argument("--method", choices=["lipschitz", "structured", "one-sided"], help="with --system: one method")
     p.set_defaults(func=cmd_design)
 
     p = sub.add_parser("simulate", help="run a scenario offline (figures + metrics)", formatter_class=fmt,
