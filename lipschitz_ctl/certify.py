@@ -321,3 +321,20 @@ def add_command(sub: Any) -> None:
     p.add_argument("--out", type=Path, help="output directory (default out/certify/<plant>)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=cmd_certify)
+
+
+def report_section(out: Path) -> list[str]:
+    """Markdown lines for ``lipschitz-ctl report``: the methods side by side on Example 2.1 (quick run)."""
+    from .bench import format_cell, md_cell
+
+    res = certify_plant(scenario_plant("flexible-link"), methods=None, gain_bound=10.0, quick=True, t_final=10.0)
+    res["figure"] = str(figure(res, out / "certify" / "gamma_vs_gain_bound.png"))
+    lines = ["## Beyond the thesis: certified designs on Example 2.1 (`lipschitz-ctl certify`)", "",
+             f"Gains ≤ 10× the printed ‖L‖, ‖K‖; sampled = at the {res['period'] * 1e3:g} ms node period "
+             "(quick run: one gain bound; `certify flexible-link` adds the curve). The random-plant benchmark "
+             "is `lipschitz-ctl bench --only certify_methods`.", "",
+             "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(md_cell(format_cell(x)) for x in row) + " |" for row in table_rows(res)]
+    lines += [""] + [f"- simulation {s['method']} at {s['multiple_of_certified']:g}× certified γ = {s['gamma']:.4g}: "
+                     f"converged {s['converged']}" for s in res["simulations"]] + [""]
+    return lines

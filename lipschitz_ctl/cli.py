@@ -61,7 +61,8 @@ def _scenario_config(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _add_config_args(p: argparse.ArgumentParser, *, scenario_optional: bool = False) -> None:
-    p.add_argument("scenario", nargs="?" if scenario_optional else None, help="scenario name (see `lipschitz-ctl list`)")
+    p.add_argument("scenario", nargs="?" if scenario_optional else None,
+                   help="scenario name (see `lipschitz-ctl list`)")
     p.add_argument("--config", type=Path, help="YAML file replacing config/<scenario>.yaml")
     p.add_argument(
         "--set",
@@ -121,8 +122,8 @@ def cmd_design(args: argparse.Namespace) -> int:
     if args.system is not None:  # a user's plant from YAML (LMI designs, lipschitz_ctl.certify)
         from .certify import design_system
 
-        result = design_system(args.system, gain_bound=args.gain_bound, method=args.method)
-        _print_json(result) if args.json else print(_json_text(result))
+        designed = design_system(args.system, gain_bound=args.gain_bound, method=args.method)
+        _print_json(designed) if args.json else print(_json_text(designed))
         return 0
     if not args.scenario:
         raise ConfigError("give a scenario name or --system FILE.yaml")

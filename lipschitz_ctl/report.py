@@ -112,7 +112,7 @@ def _git_revision() -> str:
         return "unknown"
 
 
-def render(sections: Sequence[Section], out: Path) -> str:
+def render(sections: Sequence[Section], out: Path, extra: Sequence[str] = ()) -> str:
     """The Markdown text of the report (figure links relative to ``out``)."""
     found: dict[str, Path] = {}
     for sec in sections:
@@ -180,6 +180,7 @@ def render(sections: Sequence[Section], out: Path) -> str:
             for key, art in res.artifacts.items():
                 lines += [f"- {key}: `{art}`"]
             lines += [""]
+    lines += list(extra)
     decisions = DOCS / "decisions.md"
     if decisions.is_file():
         text = decisions.read_text()
@@ -209,8 +210,13 @@ def make_report(
             progress.update(task, description=f"report: {name}")
             sections.append(_run_section(known[name], out, ros=ros, ros_seconds=ros_seconds))
             progress.advance(task)
+    extra: list[str] = []
+    if "flexible-link" in names:  # the certified-design comparison (lipschitz_ctl.certify)
+        from .certify import report_section
+
+        extra = report_section(out)
     path = out / "report.md"
-    path.write_text(render(sections, out))
+    path.write_text(render(sections, out, extra))
     failed = [s.scenario.name for s in sections if s.errors]
     if failed:
         raise ConfigError(f"report written to {path}, but these scenarios failed: {failed}")

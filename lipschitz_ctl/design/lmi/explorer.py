@@ -249,8 +249,9 @@ def thesis_route(plant: PlantSpec, *, T_o: FloatArray | None = None, T_c: FloatA
         return channel(plant.bounds, best, s)
 
     loops: dict[str, LoopResult] = {}
-    for prob, g in (("observer", ro.gamma), ("state-feedback", rc.gamma),
-                    ("output-feedback", min(ro.gamma, rc.gamma))):
+    cases: tuple[tuple[Problem, float], ...] = (
+        ("observer", ro.gamma), ("state-feedback", rc.gamma), ("output-feedback", min(ro.gamma, rc.gamma)))
+    for prob, g in cases:
         norms = {}
         if L is not None and prob != "state-feedback":
             norms["L_norm"] = float(np.linalg.norm(L, 2))

@@ -120,7 +120,7 @@ def channel(bounds: NonlinearityBounds, method: Method, scale: float) -> Channel
 
 def weighted_lipschitz_channel(n: int, ell: float, T: FloatArray) -> Channel:
     """The thesis's class in x = Tx′ coordinates: ‖T⁻¹ΔΦ‖ ≤ γ′‖T⁻¹Δx‖ (2.46)/(2.54), Φ-increment = Tp."""
-    Ti = np.linalg.inv(T)
+    Ti = np.asarray(np.linalg.inv(T), dtype=np.float64)
     F = np.block([[ell**2 * Ti.T @ Ti, np.zeros((n, n))], [np.zeros((n, n)), -np.eye(n)]])
     return Channel(T.copy(), (F,), float(np.linalg.norm(T, 2)) * ell, Ti)
 
@@ -213,7 +213,9 @@ def rate_factor(loop: QcLoop, alpha: float) -> float:
     return 2.0 * alpha if loop.kind == "continuous" else float(np.exp(-2.0 * alpha * loop.period))
 
 
-def loop_matrix(loop: QcLoop, P: FloatArray, taus: Sequence[float], sigma: float = 0.0, alpha: float = 0.0) -> FloatArray:
+def loop_matrix(
+    loop: QcLoop, P: FloatArray, taus: Sequence[float], sigma: float = 0.0, alpha: float = 0.0
+) -> FloatArray:
     """The certificate matrix of the module docstring for numbers P, τ, σ (numpy only)."""
     D = loop.pad(loop.dyn)
     Ez, Ew = loop.state_block(), loop.input_block()
@@ -247,7 +249,9 @@ class LoopCertificate:
     solve: SolveInfo | None
 
 
-def recheck(loop: QcLoop, P: FloatArray, taus: Sequence[float], sigma: float, alpha: float) -> tuple[bool, float, float]:
+def recheck(
+    loop: QcLoop, P: FloatArray, taus: Sequence[float], sigma: float, alpha: float
+) -> tuple[bool, float, float]:
     """(certified, λ_max of the certificate matrix, λ_min(P)) — the solver-independent check."""
     M = loop_matrix(loop, P, taus, sigma, alpha)
     lam = float(np.max(np.linalg.eigvalsh(M)))

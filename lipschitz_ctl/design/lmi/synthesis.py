@@ -287,7 +287,7 @@ class Synthesizer:
         V = np.asarray(self._V.value, dtype=float)
         V = 0.5 * (V + V.T)
         G = np.asarray(self._G.value, dtype=float)
-        mult = [max(float(v.value), 0.0) for v in self._mult]
+        mult = [max(float(np.asarray(v.value)), 0.0) for v in self._mult]
         if self.problem == "observer":
             P, gain = V, np.linalg.solve(V, G)
         else:
