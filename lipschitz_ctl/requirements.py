@@ -18,7 +18,8 @@ ROS_MODULES = frozenset({
 })
 
 #: Python module → the extra of this package that provides it.
-EXTRA_MODULES = {"cvxpy": "lmi", "clarabel": "lmi", "scs": "lmi", "rosbags": "ros", "mcap": "ros", "mcap_ros2": "test"}
+EXTRA_MODULES = {"cvxpy": "lmi", "clarabel": "lmi", "scs": "lmi", "sympy": "lmi", "mpmath": "lmi", "rosbags": "ros",
+                 "mcap": "ros", "mcap_ros2": "test"}
 
 
 def missing_requirement(exc: BaseException) -> str | None:
