@@ -114,7 +114,8 @@ def five_processes(minutes: float, workdir: Path) -> dict[str, Any]:
         diags = probe.subscribe("/diagnostics")
         procs = {"recorder": g.start("recorder", bag_dir=str(workdir), bag_name="soak")}
         procs |= {n: g.start(n) for n in ("observer", "estimator", "controller")}
-        procs["plant"] = g.start("plant", duration_s=seconds)
+        procs["plant"] = g.start("plant", duration_s=seconds,
+                                 start_nodes=["observer", "estimator", "controller", "recorder"])
         probe.spin_until(lambda: float(diag_values(diags, "plant").get("ticks", 0)) > 0, 120, "the plant running")
         cpu0 = {n: cpu_s(p.pid) for n, p in procs.items()}
         sampler = Sampler({n: p.pid for n, p in procs.items()})

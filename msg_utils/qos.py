@@ -97,7 +97,7 @@ def to_bag_qos(qos: object) -> object:
 #: Per-tick topics that use sensor-data QoS in real time (reliable in lockstep).
 SENSOR_TOPICS = ("/joint_states", "/plant/ground_truth", "/observer/state", "/estimator/estimate")
 #: Topics whose last message must reach late joiners (transient local).
-LATCHED_TOPICS = ("/plant/origin",)
+LATCHED_TOPICS = ("/plant/origin", "/lipschitz_ctl/matches")
 
 
 def topic_qos(topic: str, mode: str, *, depth: int = TICK_DEPTH) -> QoSProfile:

@@ -11,6 +11,9 @@ DIAGNOSTICS = "/diagnostics"
 CLOCK = "/clock"
 #: The experiment's time origin and epoch (std_msgs/Header: stamp = t0, frame_id = epoch id), latched.
 ORIGIN = "/plant/origin"
+#: Start-up handshake: each node's matched publishers per input topic (diagnostic_msgs/DiagnosticStatus,
+#: name = node, values = topic -> count), latched. Not part of a run's data (not recorded).
+MATCHES = "/lipschitz_ctl/matches"
 
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
 ARRAY_TYPE = "std_msgs/msg/Float64MultiArray"

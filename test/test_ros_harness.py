@@ -249,7 +249,7 @@ def test_velocity_trip_latches_in_the_loop_and_resets_by_parameter(tmp_path):
 
     cfg = mt_cfg(0.8)
     cfg["elbow"]["torques"] = [40.0, 40.0]  # full elbow torque: past 3 rev/s within the run
-    over = {"plant": {"velocity_trip_rev_s": 3.0}}
+    over = {"plant": {"velocity_trip_rev_s": 3.0, "overspeed_guard": 0.0}}  # the guard would prevent the trip
     with run_loop("megatorque", cfg, tmp_path, "trip", seconds=0.8, record=False, node_overrides=over) as loop:
         plant = loop.nodes["plant"]
         res = plant.set_parameters([Parameter("reset_drive", value=True)])[0]

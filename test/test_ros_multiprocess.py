@@ -65,7 +65,8 @@ def test_nodes_as_processes_form_the_lockstep_loop(ament, tmp_path):
               "--params-file", str(share / "config" / "megatorque_nodes.yaml")]
     # node-qualified (-p node:name:=value): a node's own entry in a params file beats a bare -p
     extra = {
-        "plant": ["duration_s:=0.6", "start_subscribers:=4", "start_delay_s:=1.5", "shutdown_when_done:=true"],
+        "plant": ["duration_s:=0.6", "start_nodes:=[observer,estimator,controller,recorder]",
+                  "shutdown_when_done:=true"],
         "recorder": [f"bag_dir:={tmp_path}", "bag_name:=mp"],
     }
     procs: dict[str, subprocess.Popen[bytes]] = {}

@@ -225,3 +225,29 @@ def test_cut_skips_the_hold_and_ramps_at_once():
     p.cut()
     out = run_ticks(p, 1, {}, 6)
     assert [k for _, k in out] == ["ramp"] * 4 + ["zero"] * 2 and out[0][0] == [80.0, 8.0] and p.trips == 1
+
+
+def test_start_up_handshake_names_what_is_not_matched_yet():
+    from lipschitz_ctl.nodes.readiness import Report, unmatched
+
+    plant_topics = {"/joint_states", "/plant/origin", "/clock"}
+    est = Report("estimator", frozenset({"/estimator/estimate"}), {"/joint_states": 1, "/plant/origin": 1})
+    ctl = Report("controller", frozenset({"/joint_commands"}),
+                 {"/joint_states": 1, "/plant/origin": 1, "/estimator/estimate": 0})
+    named = ["estimator", "controller"]
+    assert unmatched(named, {"estimator": est}, plant_topics) == "controller has not reported its inputs' matches yet"
+    why = unmatched(named, {"estimator": est, "controller": ctl}, plant_topics)
+    assert why == "controller is matched with 0 of the 1 publishers of /estimator/estimate"
+    ctl2 = Report("controller", ctl.publishes, {**ctl.matched, "/estimator/estimate": 1})
+    assert unmatched(named, {"estimator": est, "controller": ctl2}, plant_topics) == ""
+    lock = Report("estimator", est.publishes, {**est.matched, "/clock": 0})  # lockstep: /clock not matched yet
+    assert "0 of the 1 publishers of /clock" in unmatched(["estimator"], {"estimator": lock}, plant_topics)
+
+
+def test_overspeed_guard_cuts_only_effort_that_accelerates_beyond_the_fraction():
+    from lipschitz_ctl.runtime.command_policy import overspeed_guard
+
+    trip = [22.0, 22.0]
+    assert overspeed_guard([100.0, 4.0], [10.0, 20.0], trip, 0.95) == ([100.0, 4.0], False)  # below 20.9
+    assert overspeed_guard([100.0, 4.0], [-21.5, 21.5], trip, 0.95) == ([100.0, 0.0], True)  # base brakes: passes
+    assert overspeed_guard([-5.0, 4.0], [-21.5, 21.5], trip, 0.0) == ([-5.0, 4.0], False)  # off

@@ -154,12 +154,15 @@ class Probe:
     def __init__(self, domain_id: int, name: str = "fault_probe") -> None:
         import rclpy
         from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.experimental import EventsExecutor
 
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        # the EventsExecutor: a probe recording 500 Hz topics must keep up (the SingleThreadedExecutor
+        # lost most of the ground truth on a loaded machine)
+        self.executor = EventsExecutor(context=self.context)
+        self._subs: dict[str, Any] = {}
         self.executor.add_node(self.node)
 
     def subscribe(
@@ -167,17 +170,24 @@ class Probe:
     ) -> list[tuple[float, Any]]:
         """Record every message of ``topic`` as ``(time.monotonic() at receipt, msg)``.
 
-        The type and QoS default to the suite's (:mod:`msg_utils.topics`, :func:`msg_utils.qos.topic_qos`).
+        The type and QoS default to the suite's (:mod:`msg_utils.topics`, :func:`msg_utils.qos.topic_qos`,
+        with a 1000-message history so that bursts are not lost between spins).
         """
         from msg_utils.qos import topic_qos
         from msg_utils.topics import TOPIC_TYPES, message_class
 
         got: list[tuple[float, Any]] = []
-        self.node.create_subscription(
+        self._subs[topic] = self.node.create_subscription(
             msgtype or message_class(TOPIC_TYPES[topic]), topic, lambda m: got.append((time.monotonic(), m)),
-            qos if qos is not None else topic_qos(topic, mode),
+            qos if qos is not None else topic_qos(topic, mode, depth=1000),
         )
         return got
+
+    def unsubscribe(self, topic: str) -> None:
+        """Stop recording ``topic`` (what was recorded stays in its list)."""
+        sub = self._subs.pop(topic, None)
+        if sub is not None:
+            self.node.destroy_subscription(sub)
 
     def wait_for_nodes(self, names: Sequence[str], timeout: float) -> None:
         """Spin until every node in ``names`` is in the ROS graph (constructed, not necessarily spinning)."""

@@ -53,10 +53,10 @@ from rclpy.clock import Clock, ClockType
 
 from msg_utils.conversions import make_array, make_joint_state, read_array, sec_to_stamp_fields, stamp_to_sec
 from msg_utils.errors import MalformedMessageError
-from msg_utils.topics import CLOCK, GROUND_TRUTH, JOINT_COMMANDS, JOINT_STATES, ORIGIN, TOPIC_TYPES
+from msg_utils.topics import CLOCK, GROUND_TRUTH, JOINT_COMMANDS, JOINT_STATES, MATCHES, ORIGIN
 
 from ..drivers.base import DriverState, JointReading, LifecycleDriver
-from ..runtime.command_policy import CommandPolicy, CommandPolicyConfig
+from ..runtime.command_policy import CommandPolicy, CommandPolicyConfig, overspeed_guard
 from ..runtime.health import ERROR, WARN, FrequencyStatus, Status
 from ..runtime.origin import new_epoch
 from ..runtime.ring import LatencyHistogram, RingTable
@@ -69,6 +69,8 @@ from .common import (
     positive_number,
     string_list,
 )
+from .readiness import Report, unmatched
+from .readiness import parse as parse_matches
 from .suite_node import SuiteNode, steady_now
 
 PLANT_PARAMS = (
@@ -102,6 +104,9 @@ PLANT_PARAMS = (
     ParamSpec("command_publishers", 1, "publishers expected on /joint_commands; more is an ERROR", positive_int),
     ParamSpec("refuse_multiple_publishers", True, "refuse every command while /joint_commands has more "
               "publishers than command_publishers"),
+    ParamSpec("overspeed_guard", 0.95, "cut effort that drives a joint further above this fraction of its "
+              "velocity trip (0 = off): a recovering controller's overshoot coasts instead of tripping",
+              non_negative_number),
     ParamSpec("graph_check_period_s", 0.1, "period of the command-publisher check [s] (steady clock)",
               positive_number, read_only=True),
 )
@@ -239,6 +244,10 @@ class PlantNode(SuiteNode):
         self.sub_cmd = self.create_subscription(
             Float64MultiArray, JOINT_COMMANDS, self.on_command, self.qos(JOINT_COMMANDS)
         )
+        from diagnostic_msgs.msg import DiagnosticStatus
+
+        self.reported: dict[str, Report] = {}  # start-up handshake (readiness.py)
+        self.sub_matches = self.create_subscription(DiagnosticStatus, MATCHES, self._on_matches, self.qos(MATCHES))
         self.keep_log = keep_log
         self.log = PlantLog(self.n, max(1, int(log_capacity)))
         self.latency = LatencyHistogram()
@@ -257,6 +266,9 @@ class PlantNode(SuiteNode):
         self._published_at: dict[float, float] = {}
         self._published_order: deque[float] = deque()
         self.lockstep_timeouts = 0
+        self.overspeed_cuts = 0
+        self._last_velocity: list[float] | None = None
+        self._trip = [float(v) for v in self.driver.limits.velocity]
         self.overruns = 0
         self.skipped_periods = 0
         self.ticks = 0
@@ -300,8 +312,20 @@ class PlantNode(SuiteNode):
         return self.policy.late
 
     # ----------------------------------------------------------------- start / stop
+    def _on_matches(self, msg: Any) -> None:
+        report = parse_matches(msg)
+        self.reported[report.node] = report
+
     def graph_ready(self) -> tuple[bool, str]:
-        """Whether the nodes of ``start_nodes`` and their inputs are all there (and what is missing)."""
+        """Whether the nodes of ``start_nodes`` can receive all their inputs (and what is missing).
+
+        Each named node must have reported (:mod:`.readiness`) that every one of its input
+        subscriptions is matched with every publisher of that topic among the named nodes and the
+        plant — the plant cannot observe other nodes' matches itself; the plant's own
+        ``/joint_states`` publisher must be matched with every subscriber discovered, and a command
+        publisher matched. ``start_subscribers`` asks in addition for a number of matched
+        ``/joint_states`` subscribers.
+        """
         want = int(self.p["start_subscribers"])
         matched = self.pub_state.get_subscription_count()
         if matched < want:
@@ -309,14 +333,10 @@ class PlantNode(SuiteNode):
         named = list(self.p["start_nodes"])
         if not named:
             return True, ""
-        present = dict(self.get_node_names_and_namespaces())
-        missing = [n for n in named if n not in present]
-        if missing:
-            return False, f"nodes {missing} not in the graph"
-        for name in named:
-            for topic, _types in self.get_subscriber_names_and_types_by_node(name, present[name]):
-                if topic in TOPIC_TYPES and topic != JOINT_COMMANDS and self.count_publishers(topic) < 1:
-                    return False, f"{name} subscribes {topic}, which has no publisher yet"
+        own = {p.topic_name for p in self.publishers}
+        why = unmatched(named, self.reported, own)
+        if why:
+            return False, why
         discovered = len(self.get_subscriptions_info_by_topic(JOINT_STATES))
         if matched < discovered:
             return False, f"/joint_states matched {matched} of {discovered} discovered subscribers"
@@ -428,6 +448,7 @@ class PlantNode(SuiteNode):
             self.pub_truth.publish(make_array(self.truth_labels, truth_values, stamp))
         if self.keep_log:
             self.log.add_sample(stamp, self.k, reading, truth_values)
+        self._last_velocity = reading.velocity.tolist()
         self.ticks += 1
 
     # --------------------------------------------------------------------- commands
@@ -476,8 +497,18 @@ class PlantNode(SuiteNode):
         self.multiple_publishers = multiple
         self.policy.refusing = refuse
 
+    def _guarded(self, effort: list[float]) -> list[float]:
+        """``effort`` through the overspeed guard (on the drive velocities of the last sample)."""
+        if self._last_velocity is None:
+            return effort
+        out, cut = overspeed_guard(effort, self._last_velocity, self._trip, float(self.p["overspeed_guard"]))
+        if cut:
+            self.overspeed_cuts += 1
+        return out
+
     def _apply(self) -> np.ndarray:
         effort, kind = self.policy.effort()
+        effort = self._guarded(effort)
         if self.keep_log:
             self.log.add_period(effort, kind)
         self.driver.write(effort)
@@ -539,7 +570,7 @@ class PlantNode(SuiteNode):
             self.skipped_periods += behind
             for _ in range(behind):
                 effort, _kind = self.policy.effort()
-                self.driver.write(effort)
+                self.driver.write(self._guarded(effort))
                 self.k += 1
                 if self._done():
                     break
@@ -589,6 +620,7 @@ class PlantNode(SuiteNode):
             zero_periods=pol.zero_periods,
             slewed_periods=pol.slewed_periods,
             saturated_commands=pol.saturated,
+            overspeed_cuts=self.overspeed_cuts,
             refused_commands=pol.refused,
             command_publishers=self.publishers_seen,
             latency_p99_ms=p99 * 1e3 if p99 is not None else -1.0,

@@ -31,6 +31,7 @@ from msg_utils.qos import RECORDER_DEPTH, topic_qos
 from msg_utils.topics import TOPIC_TYPES, message_class
 
 from .common import ParamSpec, declare_validated, one_of, positive_int
+from .readiness import MatchReporter
 
 #: Longest chunk_flush_s accepted [s] (a longer one would make a killed recorder lose minutes).
 MAX_CHUNK_FLUSH_S = 60.0
@@ -84,6 +85,7 @@ class RecorderNode(Node):
             self.create_subscription(message_class(TOPIC_TYPES[t]), t, self._writer_for(t), qos[t], raw=True)
             for t in wanted
         ]
+        self.matches = MatchReporter(self)  # the plant's start-up waits for this (start_nodes)
         # Wall-clock timer (steady, also under sim time): the last chunk of an idle bag gets flushed too.
         self.flush_timer = self.create_timer(age / 2, self._flush_due, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(wanted)} topics to {self.path}")

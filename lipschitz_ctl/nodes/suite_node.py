@@ -31,6 +31,7 @@ from .common import (
     positive_int,
     positive_number,
 )
+from .readiness import MatchReporter
 
 COMMON_PARAMS = (
     ParamSpec("scenario", "megatorque", "thesis example to run", one_of(*SCENARIOS), read_only=True),
@@ -91,6 +92,7 @@ class SuiteNode(Node):
             self, self.health_values, self.health_status, period_s=float(self.p["diagnostics_period_s"]),
             qos=topic_qos(DIAGNOSTICS, self.mode),
         )
+        self.matches = MatchReporter(self)
 
     def qos(self, topic: str) -> Any:
         """The QoS of ``topic`` in this run's mode."""

@@ -220,3 +220,23 @@ class CommandPolicy:
     def watchdog_active(self) -> bool:
         """True while the hold has expired (ramping or at zero) and no command has come back."""
         return self.tripped
+
+
+def overspeed_guard(effort: Sequence[float], velocity: Sequence[float], trip: Sequence[float],
+                    fraction: float) -> tuple[list[float], bool]:
+    """Cut the effort that would drive a joint further above ``fraction`` of its trip speed.
+
+    A servo drive in torque mode with a speed limit: once ``|q̇_i| > fraction·trip_i``, effort of
+    the same sign as ``q̇_i`` is set to zero (effort that brakes passes). A controller that
+    overshoots while recovering then coasts below the drive's (latching) velocity trip instead of
+    tripping it. ``fraction`` 0 disables the guard. Returns the effort and whether it cut.
+    """
+    if fraction <= 0.0:
+        return list(effort), False
+    out = list(effort)
+    cut = False
+    for i, (e, v, lim) in enumerate(zip(effort, velocity, trip)):
+        if abs(v) > fraction * lim and e * v > 0.0:
+            out[i] = 0.0
+            cut = True
+    return out, cut

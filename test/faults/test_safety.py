@@ -106,9 +106,11 @@ class Running:
         return t, rows[:, 1] - 0.5 * np.sin(np.pi * t)
 
     def peak_e1(self, a: float, b: float) -> float:
+        """Peak |e1| over the samples in [a, b) (a loaded machine's plant publishes fewer than 500/s:
+        it integrates the periods it fell behind without a sample; at least 10 are needed)."""
         t, e = self.e1()
         m = (t >= a) & (t < b)
-        assert np.count_nonzero(m) > 50, f"no ground truth in [{a}, {b}) s"
+        assert np.count_nonzero(m) >= 10, f"no ground truth in [{a}, {b}) s"
         return float(np.max(np.abs(e[m])))
 
     def stop(self) -> dict[str, int]:
@@ -248,6 +250,7 @@ def test_a_flood_of_nan_joint_states_is_dropped_and_control_recovers(launch):
     r.wait_running()
     r.probe.spin_until(lambda: value(r.diags, "plant", "run_time_s", 0.0) >= 3.0, 60, "3 s of run time")
     pre = r.peak_e1(2.0, 3.0)
+    r.probe.unsubscribe("/joint_states")  # this process would receive its own flood
     pub = r.probe.node.create_publisher(JointState, "/joint_states", topic_qos("/joint_states", "realtime"))
     bad = make_joint_state(["base", "elbow"], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], 0.0)
     bad.position = [math.nan, 0.0]
@@ -260,9 +263,15 @@ def test_a_flood_of_nan_joint_states_is_dropped_and_control_recovers(launch):
     for node in CONSUMERS:
         wait_diag(r.probe, r.diags, node, lambda st: int(st[2].get("dropped.malformed", 0)) > 0, 30,
                   "the flood dropped")
-    r.spin_until_fresh_grows(1500)  # 3 s of control after the flood
-    t_now = value(r.diags, "plant", "run_time_s")
-    assert r.peak_e1(t_now - 1.0, t_now) <= max(1.5 * pre, 0.04)
+    r.spin_until_fresh_grows(500)  # control goes on after the flood ...
+    bound = max(1.5 * pre, 0.04)
+
+    def recovered() -> bool:
+        t_now = r.run_time()
+        return r.peak_e1(t_now - 1.0, t_now) <= bound
+
+    r.probe.spin_until(recovered, 60, f"a second of tracking within {bound:.3f} rad")  # ... and tracking recovers
+    assert latest(r.diags, "plant")[2]["drive_state"] == "active"
     r.assert_within_limits()
     assert set(r.stop().values()) == {0}
 

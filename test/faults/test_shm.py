@@ -107,7 +107,10 @@ def test_sigkilled_graph_leaves_no_shared_memory_and_the_next_run_on_its_domain_
     g2 = launch("lockstep", domain_id=g.domain_id)
     rec = g2.start("recorder", bag_dir=str(g2.workdir), bag_name="next")
     others = [g2.start(n) for n in ("observer", "estimator", "controller")]
-    plant = g2.start("plant", duration_s=0.4, start_subscribers=4, start_delay_s=0.5, shutdown_when_done=True)
+    # the start-up handshake (not a subscriber count: the killed graph's participants linger in the
+    # graph for their lease and would be counted)
+    plant = g2.start("plant", duration_s=0.4, start_nodes=["observer", "estimator", "controller", "recorder"],
+                     shutdown_when_done=True)
     assert plant.wait(90) == 0, plant.tail()
     for p in [rec, *others]:
         p.send(signal.SIGINT)
