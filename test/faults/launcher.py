@@ -49,6 +49,7 @@ NODES = ("plant", "observer", "estimator", "controller", "recorder")
 #: the Linux ephemeral range up to 101; the low ids are left to the rest of the test suite).
 DOMAIN_IDS = range(60, 102)
 LOCK_DIR = Path(tempfile.gettempdir()) / "lipschitz_ctl-ros-domains"
+_leases = 0  # leases handed out by this process (rotates the domain ids)
 
 
 class LaunchTimeout(AssertionError):
@@ -74,10 +75,14 @@ def domain_busy(domain_id: int, participants: int = 4) -> bool:
 def domain_lease() -> Iterator[int]:
     """A ROS domain id held exclusively (``flock``) by this test until the block ends.
 
-    Domains some other program's participants use (:func:`domain_busy`) are skipped too.
+    Domains some other program's participants use (:func:`domain_busy`) are skipped too, and
+    successive leases of one process rotate through :data:`DOMAIN_IDS`.
     """
+    global _leases
     LOCK_DIR.mkdir(exist_ok=True)
-    start = os.getpid() % len(DOMAIN_IDS)
+    # never the domain just released: DDS peers of the last run may still be in its discovery data
+    start = (os.getpid() + 5 * _leases) % len(DOMAIN_IDS)  # 5 is coprime to the 42 ids
+    _leases += 1
     for k in range(len(DOMAIN_IDS)):
         did = DOMAIN_IDS[(start + k) % len(DOMAIN_IDS)]
         f = (LOCK_DIR / f"{did}.lock").open("a")
