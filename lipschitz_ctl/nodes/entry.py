@@ -21,9 +21,10 @@ shuts the context down from inside its own timer callback.
 
 The handlers are installed before numpy, rclpy or the node module are
 imported; a signal that arrives earlier still, while the interpreter and the
-entry-point script start (measured: up to 0.1-0.2 s after exec on a loaded
-2-core machine; the node imports used to make that 0.6-1.0 s), gets Python's
-default behaviour — nothing is open yet then.
+entry-point script start (measured on a loaded 2-core machine: ~0.15 s after
+exec for one process, up to ~0.3 s when five start at once; the node imports
+used to add 0.5-0.8 s), gets Python's default behaviour (SIGTERM: killed, -15;
+SIGINT: KeyboardInterrupt) — no participant, no bag is open yet then.
 
 DDS transport
 -------------

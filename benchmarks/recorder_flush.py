@@ -1,0 +1,186 @@
+"""Recorder chunk policy: what a SIGKILL loses and what the time-based flush costs.
+
+    .venv/bin/python benchmarks/recorder_flush.py [--kills 6] [--seconds 10] [--main-install PATH]
+
+* **live** — the five node processes in real time; the recorder is SIGKILLed ``kills`` times
+  mid-run (restarted each time) and its bag recovered (``recover_raw``): seconds lost (kill
+  time minus the last recovered receive time) and messages lost (``/joint_states`` the probe
+  received before the kill that are missing from the bag, times messages per sample); and the
+  recorder's CPU over a steady window. Arms alternate: the *size-only* policy (256 KiB chunks,
+  no flush of the file object — main's recorder when ``--main-install`` is given, else
+  ``chunk_flush_s`` = 60 s) and the *time-based* one (``chunk_flush_s`` = 0.1 s).
+* **offline** — the messages of a recorded run written again through :class:`BagWriter` with
+  each policy (the clock replays their receive times): µs per message and bag size, next to the
+  size-only policy in the same process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import signal
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+FLUSH_S = 0.1
+
+
+def launcher(install: Path | None = None) -> Any:
+    spec = importlib.util.spec_from_file_location("fault_launcher", REPO / "test" / "faults" / "launcher.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    if install is not None:
+        mod.INSTALL = install / "lipschitz_ctl"
+        mod.EXE_DIR = mod.INSTALL / "lib" / "lipschitz_ctl"
+        mod.SHARE_CONFIG = mod.INSTALL / "share" / "lipschitz_ctl" / "config"
+    return mod
+
+
+def proc_cpu_s(pid: int) -> float:
+    import os
+
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def live(L: Any, recorder_params: dict[str, Any], seconds: float, kills: int, workdir: Path) -> dict[str, Any]:
+    from msg_utils import bags
+    from msg_utils.batch_decode import decode_joint_states
+
+    workdir.mkdir(parents=True)
+    with L.domain_lease() as did, L.Graph(workdir, did) as g:
+        for n in ("observer", "estimator", "controller"):
+            g.start(n)
+        rec = g.start("recorder", name="rec-steady", bag_dir=str(workdir), bag_name="steady", **recorder_params)
+        g.start("plant", start_subscribers=4, start_delay_s=1.0)
+        probe = g.probe()
+        js = probe.subscribe("/joint_states")
+        probe.spin_until(lambda: len(js) > 250, 60, "joint states flowing")
+        probe.spin_for(0.5)
+        c0, w0 = proc_cpu_s(rec.pid), time.monotonic()
+        probe.spin_for(seconds)
+        cpu = 100.0 * (proc_cpu_s(rec.pid) - c0) / (time.monotonic() - w0)
+        rec.send(signal.SIGINT)
+        rec.wait(30)
+        loss_s, loss_msgs = [], []
+        for i in range(kills):
+            t_start = time.time()
+            r = g.start("recorder", name=f"rec{i}", bag_dir=str(workdir), bag_name=f"k{i}", **recorder_params)
+            r.wait_for_output("recording", 30)
+            probe.spin_for(1.5 + 0.1 * i)  # kill at different phases of the chunk cycle
+            t_kill_wall, t_kill = time.time(), time.monotonic()
+            r.kill()
+            msgs = bags.recover_raw(workdir / f"k{i}").messages
+            if not msgs:
+                loss_s.append(t_kill_wall - t_start)
+                loss_msgs.append(float("nan"))
+                continue
+            loss_s.append(t_kill_wall - max(m.timestamp_ns for m in msgs) * 1e-9)
+            st = [m for m in msgs if m.topic == "/joint_states"]
+            got = set(np.round(decode_joint_states([m.data for m in st]).stamp, 6)) if st else set()
+            last = max(got) if got else -1.0
+            seen = [round(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, 6) for t, m in js if t < t_kill]
+            lost_states = sum(1 for s in seen if s > last)
+            loss_msgs.append(lost_states * len(msgs) / max(len(st), 1))
+        return {"recorder_cpu_percent": cpu, "loss_s": loss_s, "loss_msgs": loss_msgs, "steady_bag": workdir / "steady"}
+
+
+def offline(bag: Path) -> list[list[Any]]:
+    """µs/message and bag size of each policy over the messages of ``bag`` (their receive times as clock)."""
+    from msg_utils import bags, qos
+    from msg_utils.topics import TOPIC_TYPES
+
+    msgs = bags.read_raw(bag).messages
+    spec = {t: (TOPIC_TYPES[t], qos.reliable_profile()) for t in sorted({m.topic for m in msgs})}
+    policies = [("size only, 256 KiB (before)", None), (f"+ age {FLUSH_S:g} s (default)", FLUSH_S),
+                ("+ age 0.05 s", 0.05), ("+ age 0.02 s", 0.02)]
+    rows, base = [], None
+    now = [0.0]
+
+    def clock() -> float:
+        return now[0]
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, (name, age) in enumerate(policies):
+            best = float("inf")
+            for rep in range(3):
+                w = bags.BagWriter(Path(tmp) / f"p{k}-{rep}", spec, chunk_age_s=age, clock=clock).open()
+                t0 = time.perf_counter()
+                for m in msgs:
+                    now[0] = m.timestamp_ns * 1e-9
+                    w.write(m.topic, m.timestamp_ns, m.data)
+                best = min(best, time.perf_counter() - t0)
+                w.close()
+                size = bags.mcap_file(w.path).stat().st_size
+                chunks = w.chunks_closed + 1
+            us = 1e6 * best / len(msgs)
+            if base is None:
+                base = (us, size)
+            rows.append([name, len(msgs), chunks, us, us / base[0], size / 1e6, 100.0 * (size / base[1] - 1.0)])
+    return rows
+
+
+def run(quick: bool = False, *, kills: int | None = None, seconds: float | None = None,
+        main_install: Path | None = None) -> Any:
+    """``lipschitz-ctl bench`` entry: live loss/CPU of both policies, then the offline cost table."""
+    from lipschitz_ctl.bench import BenchResult
+
+    kills = kills if kills is not None else (1 if quick else 6)
+    seconds = seconds if seconds is not None else (3.0 if quick else 10.0)
+    arms = {
+        "size only (before)": (launcher(main_install), {} if main_install else {"chunk_flush_s": 60.0}),
+        f"time-based, {FLUSH_S:g} s": (launcher(), {"chunk_flush_s": FLUSH_S}),
+    }
+    res: dict[str, list[dict[str, Any]]] = {a: [] for a in arms}
+    rows: list[list[Any]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for rnd in range(2):  # alternate the arms, kills split over the rounds
+            for k, (arm, (L, params)) in enumerate(arms.items()):
+                n = kills // 2 + (1 if rnd < kills % 2 else 0)
+                res[arm].append(live(L, params, seconds, n, Path(tmp) / f"{rnd}-{k}"))
+        for arm, rs in res.items():
+            ls = [x for r in rs for x in r["loss_s"]]
+            lm = [x for r in rs for x in r["loss_msgs"] if x == x]
+            rows.append([f"live: {arm}", statistics.median(r["recorder_cpu_percent"] for r in rs), len(ls),
+                         statistics.median(ls) if ls else "-", max(ls) if ls else "-",
+                         statistics.median(lm) if lm else "-", max(lm) if lm else "-", "-", "-", "-", "-"])
+        for r in offline(res[f"time-based, {FLUSH_S:g} s"][0]["steady_bag"]):
+            rows.append([f"offline: {r[0]} ({r[1]} msgs, {r[2]} chunks)", "-", "-", "-", "-", "-", "-", *r[3:]])
+    cols = ["policy", "recorder CPU %", "kills", "loss median [s]", "loss max [s]", "lost msgs median",
+            "lost msgs max", "µs / message", "× size only", "bag [MB]", "size overhead %"]
+    notes = ["live loss [s]: kill time minus the receive time of the last recovered message; lost messages: "
+             "/joint_states the probe got before the kill and the bag lacks, × messages per sample",
+             "offline: the steady run's messages written again through BagWriter with each policy, best of 3, "
+             "ratios to the size-only policy in the same process"]
+    summary = {"recorder_flush": {"live": {a: {"loss_s": [x for r in rs for x in r["loss_s"]],
+                                               "cpu_percent": [r["recorder_cpu_percent"] for r in rs]}
+                                           for a, rs in res.items()}}}
+    return BenchResult("Recorder SIGKILL: loss and cost of the time-based chunk flush", cols, rows,
+                       summary=summary, notes=notes)
+
+
+def main() -> int:
+    from lipschitz_ctl.bench import print_result
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--kills", type=int, default=None)
+    ap.add_argument("--seconds", type=float, default=None)
+    ap.add_argument("--main-install", type=Path, default=None, help="colcon install base of main (the 'before')")
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args()
+    print_result(run(a.quick, kills=a.kills, seconds=a.seconds, main_install=a.main_install))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
