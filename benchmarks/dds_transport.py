@@ -20,7 +20,6 @@ Result recorded in docs/decisions.md ("DDS transport of the node executables").
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import signal
 import statistics
 import sys
@@ -33,6 +32,9 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from _processes import launcher, proc_cpu_s  # noqa: E402
 
 TRANSPORTS = {
     "Fast DDS default (SHM + UDP)": {"LIPSCHITZ_CTL_DDS_TRANSPORT": "fastdds"},
@@ -41,21 +43,6 @@ TRANSPORTS = {
 STALL_S = 0.5
 
 
-def launcher() -> Any:
-    """The fault-injection suite's launcher (test/faults/launcher.py)."""
-    spec = importlib.util.spec_from_file_location("fault_launcher", REPO / "test" / "faults" / "launcher.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def proc_cpu_s(pid: int) -> float:
-    """utime + stime of a process [s] (/proc/<pid>/stat)."""
-    import os
-
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def shm_maps(pid: int) -> int:
@@ -126,17 +113,21 @@ def realtime(L: Any, env: dict[str, str], seconds: float, kills: int, workdir: P
                for m, s in zip(cm, np.round(decode_arrays([m.data for m in cm]).stamp, 6)) if s in t_state]
         out["latency_p50_ms"] = float(np.percentile(lat, 50))
         out["latency_p99_ms"] = float(np.percentile(lat, 99))
-        stalls = []
+        stalls: list[float] = []
+        skipped: list[float] = []
         for i in range(kills):
             r = g.start("recorder", name=f"rec{i}", bag_dir=str(workdir), bag_name=f"k{i}")
             r.wait_for_output("recording", 30)
             probe.spin_for(1.0)
+            skipped0 = plant_value("skipped_periods")
             t_kill = time.monotonic()
             r.kill()
             probe.spin_for(3.0)
             arr = [t for t, _ in js if t >= t_kill - 0.01]
             stalls.append(max(np.diff(arr), default=3.0))
+            skipped.append(plant_value("skipped_periods") - skipped0)
         out["stalls"] = stalls
+        out["skipped"] = skipped
         out["plant_alive"] = plant.alive
     return out
 
@@ -167,16 +158,20 @@ def run(quick: bool = False, *, kills: int | None = None, seconds: float | None 
         agg: dict[str, Any] = {key: statistics.median(r[key] for r in rs) for key in (
             "lockstep_cycles_per_s", "cpu_percent", "latency_p50_ms", "latency_p99_ms", "late_commands_per_s")}
         stalls = [s for r in rs for s in r["stalls"]]
-        agg.update(kills=len(stalls), stalls_over_limit=sum(s > STALL_S for s in stalls),
+        skipped = [s for r in rs for s in r["skipped"]]
+        agg.update(plant_skipped_max=max(skipped, default=float("nan")), plant_skipped_total=sum(skipped),
+                   kills=len(stalls), stalls_over_limit=sum(s > STALL_S for s in stalls),
                    stall_median_ms=1e3 * statistics.median(stalls) if stalls else float("nan"),
                    stall_max_ms=1e3 * max(stalls) if stalls else float("nan"),
                    shm_maps=max(r["shm_maps"] for r in rs), rounds=len(rs))
         res[name] = agg
     cols = ["transport", "lockstep cycles/s", "CPU % (5 nodes)", "latency p50 [ms]", "latency p99 [ms]",
-            "late commands/s", f"kills → stall > {STALL_S} s", "stall median [ms]", "stall max [ms]", "SHM maps"]
+            "late commands/s", f"kills → stall > {STALL_S} s", "stall median [ms]", "stall max [ms]",
+            "plant skipped periods after a kill: max / total", "SHM maps"]
     rows = [[name, r["lockstep_cycles_per_s"], r["cpu_percent"], r["latency_p50_ms"], r["latency_p99_ms"],
              r["late_commands_per_s"], f"{r['stalls_over_limit']} / {r['kills']}", r["stall_median_ms"],
-             r["stall_max_ms"], r["shm_maps"]] for name, r in res.items()]
+             r["stall_max_ms"], f"{r['plant_skipped_max']:g} / {r['plant_skipped_total']:g}", r["shm_maps"]]
+            for name, r in res.items()]
     base, ours = (res[n] for n in TRANSPORTS)
     notes = [
         f"UDP / SHM ratios: lockstep cycles/s {ours['lockstep_cycles_per_s'] / base['lockstep_cycles_per_s']:.3f}, "
@@ -185,6 +180,7 @@ def run(quick: bool = False, *, kills: int | None = None, seconds: float | None 
         f"p99 {ours['latency_p99_ms'] / base['latency_p99_ms']:.3f}",
         f"medians over {rounds} alternating rounds of {seconds:g} s (real time) and {samples} samples (lockstep)",
         "stall: longest gap between /joint_states arrivals at a probe process in the 3 s after a recorder SIGKILL",
+        "plant skipped periods: 2-ms periods the plant's timer fell behind (its own count) in those 3 s",
     ]
     return BenchResult("DDS transport of the node executables: Fast DDS default vs UDPv4 profile", cols, rows,
                        summary={"dds_transport": res}, notes=notes)

@@ -18,7 +18,6 @@ points at another colcon install (e.g. of main, for a before/after comparison).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import random
 import signal
 import sys
@@ -29,21 +28,13 @@ from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from _processes import launcher  # noqa: E402
 
 MOMENTS = ("any moment", "start-up wait", "real time", "lockstep", "after the run")
 SIGNALS = {"SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM}
 
-
-def launcher(install: Path | None) -> Any:
-    spec = importlib.util.spec_from_file_location("fault_launcher", REPO / "test" / "faults" / "launcher.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    if install is not None:  # the module's paths are read at call time
-        mod.INSTALL = install / "lipschitz_ctl"
-        mod.EXE_DIR = mod.INSTALL / "lib" / "lipschitz_ctl"
-        mod.SHARE_CONFIG = mod.INSTALL / "share" / "lipschitz_ctl" / "config"
-    return mod
 
 
 def one_run(L: Any, moment: str, sig: int, workdir: Path, rng: random.Random) -> dict[str, tuple[int, bool]]:

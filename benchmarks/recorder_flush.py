@@ -17,7 +17,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import signal
 import statistics
 import sys
@@ -30,27 +29,13 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from _processes import launcher, proc_cpu_s  # noqa: E402
 
 FLUSH_S = 0.1
 
 
-def launcher(install: Path | None = None) -> Any:
-    spec = importlib.util.spec_from_file_location("fault_launcher", REPO / "test" / "faults" / "launcher.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    if install is not None:
-        mod.INSTALL = install / "lipschitz_ctl"
-        mod.EXE_DIR = mod.INSTALL / "lib" / "lipschitz_ctl"
-        mod.SHARE_CONFIG = mod.INSTALL / "share" / "lipschitz_ctl" / "config"
-    return mod
-
-
-def proc_cpu_s(pid: int) -> float:
-    import os
-
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def live(L: Any, recorder_params: dict[str, Any], seconds: float, kills: int, workdir: Path) -> dict[str, Any]:

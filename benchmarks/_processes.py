@@ -1,0 +1,36 @@
+"""Helpers of the process-level benchmarks (node_shutdown, dds_transport, recorder_flush).
+
+Not a benchmark itself (the leading underscore keeps ``lipschitz-ctl bench`` from running it).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def launcher(install: Path | None = None) -> Any:
+    """The fault-injection suite's launcher module (``test/faults/launcher.py``).
+
+    ``install``: another colcon install base (its ``install/``), e.g. main's for a before/after
+    comparison; the module reads these paths at call time.
+    """
+    spec = importlib.util.spec_from_file_location("fault_launcher", REPO / "test" / "faults" / "launcher.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    if install is not None:
+        mod.INSTALL = install / "lipschitz_ctl"
+        mod.EXE_DIR = mod.INSTALL / "lib" / "lipschitz_ctl"
+        mod.SHARE_CONFIG = mod.INSTALL / "share" / "lipschitz_ctl" / "config"
+    return mod
+
+
+def proc_cpu_s(pid: int) -> float:
+    """CPU time (user + system) of a running process [s], from ``/proc/<pid>/stat``."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
