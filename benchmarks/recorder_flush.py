@@ -57,26 +57,30 @@ def live(L: Any, recorder_params: dict[str, Any], seconds: float, kills: int, wo
         cpu = 100.0 * (proc_cpu_s(rec.pid) - c0) / (time.monotonic() - w0)
         rec.send(signal.SIGINT)
         rec.wait(30)
+        steady = bags.read_raw(workdir / "steady").messages
+        per_sample = len(steady) / max(1, sum(m.topic == "/joint_states" for m in steady))
         loss_s, loss_msgs = [], []
+        seen_gids = {bytes(e.endpoint_gid) for e in probe.node.get_subscriptions_info_by_topic("/joint_states")}
         for i in range(kills):
-            t_start = time.time()
             r = g.start("recorder", name=f"rec{i}", bag_dir=str(workdir), bag_name=f"k{i}", **recorder_params)
-            r.wait_for_output("recording", 30)
+
+            def new_sub(known: set[bytes] = seen_gids) -> bool:
+                return any(e.node_name == "recorder" and bytes(e.endpoint_gid) not in known
+                           for e in probe.node.get_subscriptions_info_by_topic("/joint_states"))
+
+            probe.spin_until(new_sub, 60, "the new recorder's subscription in the graph")
+            seen_gids |= {bytes(e.endpoint_gid) for e in probe.node.get_subscriptions_info_by_topic("/joint_states")}
+            t_sub = time.time()
             probe.spin_for(1.5 + 0.1 * i)  # kill at different phases of the chunk cycle
             t_kill_wall, t_kill = time.time(), time.monotonic()
             r.kill()
             msgs = bags.recover_raw(workdir / f"k{i}").messages
-            if not msgs:
-                loss_s.append(t_kill_wall - t_start)
-                loss_msgs.append(float("nan"))
-                continue
-            loss_s.append(t_kill_wall - max(m.timestamp_ns for m in msgs) * 1e-9)
             st = [m for m in msgs if m.topic == "/joint_states"]
             got = set(np.round(decode_joint_states([m.data for m in st]).stamp, 6)) if st else set()
-            last = max(got) if got else -1.0
+            last = max(got) if got else t_sub
             seen = [round(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, 6) for t, m in js if t < t_kill]
-            lost_states = sum(1 for s in seen if s > last)
-            loss_msgs.append(lost_states * len(msgs) / max(len(st), 1))
+            loss_msgs.append(per_sample * sum(1 for s in seen if s > last))
+            loss_s.append(t_kill_wall - (max(m.timestamp_ns for m in msgs) * 1e-9 if msgs else t_sub))
         return {"recorder_cpu_percent": cpu, "loss_s": loss_s, "loss_msgs": loss_msgs, "steady_bag": workdir / "steady"}
 
 
@@ -135,7 +139,7 @@ def run(quick: bool = False, *, kills: int | None = None, seconds: float | None 
                 res[arm].append(live(L, params, seconds, n, Path(tmp) / f"{rnd}-{k}"))
         for arm, rs in res.items():
             ls = [x for r in rs for x in r["loss_s"]]
-            lm = [x for r in rs for x in r["loss_msgs"] if x == x]
+            lm = [x for r in rs for x in r["loss_msgs"]]
             rows.append([f"live: {arm}", statistics.median(r["recorder_cpu_percent"] for r in rs), len(ls),
                          statistics.median(ls) if ls else "-", max(ls) if ls else "-",
                          statistics.median(lm) if lm else "-", max(lm) if lm else "-", "-", "-", "-", "-"])
@@ -144,7 +148,8 @@ def run(quick: bool = False, *, kills: int | None = None, seconds: float | None 
     cols = ["policy", "recorder CPU %", "kills", "loss median [s]", "loss max [s]", "lost msgs median",
             "lost msgs max", "µs / message", "× size only", "bag [MB]", "size overhead %"]
     notes = ["live loss [s]: kill time minus the receive time of the last recovered message; lost messages: "
-             "/joint_states the probe got before the kill and the bag lacks, × messages per sample",
+             "/joint_states the probe got before the kill and the bag lacks, × messages per sample; each kill "
+             "1.5-2.2 s after the new recorder's subscription appeared in the graph",
              "offline: the steady run's messages written again through BagWriter with each policy, best of 3, "
              "ratios to the size-only policy in the same process"]
     summary = {"recorder_flush": {"live": {a: {"loss_s": [x for r in rs for x in r["loss_s"]],
