@@ -4,9 +4,10 @@
 
 * **live** — the five node processes in real time; the recorder is SIGKILLed ``kills`` times
   mid-run (restarted each time) and its bag recovered (``recover_raw``): seconds lost (kill
-  time minus the last recovered receive time) and messages lost (``/joint_states`` the probe
-  received before the kill that are missing from the bag, times messages per sample); and the
-  recorder's CPU over a steady window. Arms alternate: the *size-only* policy (256 KiB chunks,
+  time minus the last recovered receive time) and messages lost (that time times the
+  recorder's own write rate just before: what it had taken but not flushed — messages still
+  queued in DDS when a starved recorder lags are not counted); and the recorder's CPU over a
+  steady window. Arms alternate: the *size-only* policy (256 KiB chunks,
   no flush of the file object — main's recorder when ``--main-install`` is given, else
   ``chunk_flush_s`` = 60 s) and the *time-based* one (``chunk_flush_s`` = 0.1 s).
 * **offline** — the messages of a recorded run written again through :class:`BagWriter` with
@@ -25,8 +26,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
@@ -40,7 +39,6 @@ FLUSH_S = 0.1
 
 def live(L: Any, recorder_params: dict[str, Any], seconds: float, kills: int, workdir: Path) -> dict[str, Any]:
     from msg_utils import bags
-    from msg_utils.batch_decode import decode_joint_states
 
     workdir.mkdir(parents=True)
     with L.domain_lease() as did, L.Graph(workdir, did) as g:
@@ -58,7 +56,7 @@ def live(L: Any, recorder_params: dict[str, Any], seconds: float, kills: int, wo
         rec.send(signal.SIGINT)
         rec.wait(30)
         steady = bags.read_raw(workdir / "steady").messages
-        per_sample = len(steady) / max(1, sum(m.topic == "/joint_states" for m in steady))
+        steady_rate = len(steady) / max(1e-9, (steady[-1].timestamp_ns - steady[0].timestamp_ns) * 1e-9)
         loss_s, loss_msgs = [], []
         seen_gids = {bytes(e.endpoint_gid) for e in probe.node.get_subscriptions_info_by_topic("/joint_states")}
         for i in range(kills):
@@ -72,15 +70,15 @@ def live(L: Any, recorder_params: dict[str, Any], seconds: float, kills: int, wo
             seen_gids |= {bytes(e.endpoint_gid) for e in probe.node.get_subscriptions_info_by_topic("/joint_states")}
             t_sub = time.time()
             probe.spin_for(1.5 + 0.1 * i)  # kill at different phases of the chunk cycle
-            t_kill_wall, t_kill = time.time(), time.monotonic()
+            t_kill_wall = time.time()
             r.kill()
             msgs = bags.recover_raw(workdir / f"k{i}").messages
-            st = [m for m in msgs if m.topic == "/joint_states"]
-            got = set(np.round(decode_joint_states([m.data for m in st]).stamp, 6)) if st else set()
-            last = max(got) if got else t_sub
-            seen = [round(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, 6) for t, m in js if t < t_kill]
-            loss_msgs.append(per_sample * sum(1 for s in seen if s > last))
-            loss_s.append(t_kill_wall - (max(m.timestamp_ns for m in msgs) * 1e-9 if msgs else t_sub))
+            last = max(m.timestamp_ns for m in msgs) * 1e-9 if msgs else t_sub
+            loss_s.append(t_kill_wall - last)
+            # messages the recorder had taken but not flushed: the unflushed time times its own recent
+            # write rate (messages it had not taken yet, still queued in DDS, are not its loss)
+            recent = sum(1 for m in msgs if m.timestamp_ns * 1e-9 > last - 1.0)
+            loss_msgs.append((t_kill_wall - last) * (recent if msgs else steady_rate))
         return {"recorder_cpu_percent": cpu, "loss_s": loss_s, "loss_msgs": loss_msgs, "steady_bag": workdir / "steady"}
 
 
@@ -148,8 +146,8 @@ def run(quick: bool = False, *, kills: int | None = None, seconds: float | None 
     cols = ["policy", "recorder CPU %", "kills", "loss median [s]", "loss max [s]", "lost msgs median",
             "lost msgs max", "µs / message", "× size only", "bag [MB]", "size overhead %"]
     notes = ["live loss [s]: kill time minus the receive time of the last recovered message; lost messages: "
-             "/joint_states the probe got before the kill and the bag lacks, × messages per sample; each kill "
-             "1.5-2.2 s after the new recorder's subscription appeared in the graph",
+             "(that time) × (the recorder's write rate over the last recovered second); each kill 1.5-2.2 s "
+             "after the new recorder's subscription appeared in the graph",
              "offline: the steady run's messages written again through BagWriter with each policy, best of 3, "
              "ratios to the size-only policy in the same process"]
     summary = {"recorder_flush": {"live": {a: {"loss_s": [x for r in rs for x in r["loss_s"]],
