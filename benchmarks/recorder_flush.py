@@ -150,6 +150,8 @@ def run(quick: bool = False, *, kills: int | None = None, seconds: float | None 
              "after the new recorder's subscription appeared in the graph",
              "offline: the steady run's messages written again through BagWriter with each policy, best of 3, "
              "ratios to the size-only policy in the same process"]
+    for arm, rs in res.items():
+        notes.append(f"{arm}: loss per kill [s] " + ", ".join(f"{x:.3f}" for r in rs for x in r["loss_s"]))
     summary = {"recorder_flush": {"live": {a: {"loss_s": [x for r in rs for x in r["loss_s"]],
                                                "cpu_percent": [r["recorder_cpu_percent"] for r in rs]}
                                            for a, rs in res.items()}}}
