@@ -23,6 +23,7 @@ def default_domain_id() -> int:
 #: Where the per-domain lock files live (one namespace for every reservation on this machine).
 LOCK_DIR = os.path.join(tempfile.gettempdir(), "lipschitz_ctl-ros-domains")
 _RESERVED: list[tuple[Any, int]] = []  # (open lock file, id): a reservation lasts as long as the process
+_LEASES = [0]  # leases handed out by this process (successive leases rotate through the ids)
 
 
 def domain_busy(domain_id: int, participants: int = 4) -> bool:
@@ -59,8 +60,9 @@ def _claim(domain_id: int) -> Any | None:
     return f
 
 
-def _candidates() -> list[int]:
-    start = os.getpid() % MAX_DOMAIN_ID
+def _candidates(rotation: int = 0) -> list[int]:
+    # 7 is coprime to MAX_DOMAIN_ID (101): successive leases start 7 ids apart
+    start = (os.getpid() + 7 * rotation) % MAX_DOMAIN_ID
     return [1 + (start + i) % MAX_DOMAIN_ID for i in range(MAX_DOMAIN_ID)]
 
 
@@ -95,12 +97,16 @@ def reserve_domain_id() -> int:
 def domain_lease() -> Iterator[int]:
     """A domain id held exclusively until the block ends (e.g. one fault test's process graph).
 
+    Successive leases of one process never start at the id just released: DDS peers of the last
+    run may still be in its discovery data (their lease has not expired).
+
     Raises
     ------
     RuntimeError
         If every id in 1..MAX_DOMAIN_ID is taken.
     """
-    for did in _candidates():
+    _LEASES[0] += 1
+    for did in _candidates(_LEASES[0]):
         f = _claim(did)
         if f is None:
             continue

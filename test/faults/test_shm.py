@@ -15,6 +15,7 @@ import fcntl
 import os
 import re
 import signal
+import time
 from pathlib import Path
 
 from lipschitz_ctl.nodes.dds_transport import clean_stale_shm
@@ -90,6 +91,7 @@ def test_cleaner_removes_only_unlocked_old_segments_and_ports(tmp_path):
 
 
 def test_sigkilled_graph_leaves_no_shared_memory_and_the_next_run_on_its_domain_is_exact(launch):
+    started = time.time()
     g = launch("realtime")
     procs = [g.start(n) for n in ("observer", "estimator", "controller")]
     procs.append(g.start("recorder", bag_dir=str(g.workdir), bag_name="killed"))
@@ -100,9 +102,11 @@ def test_sigkilled_graph_leaves_no_shared_memory_and_the_next_run_on_its_domain_
     assert {p.name: shm_files_mapped(p.pid) for p in procs} == {p.name: set() for p in procs}
     for p in procs:
         assert p.kill() == -signal.SIGKILL
-    # nothing stale of this domain in /dev/shm: the only port files are the probe's (this process, SHM on)
+    # nothing stale of this graph in /dev/shm: the only port files it touched are the probe's (this process,
+    # SHM on); files of the domain older than the test are other runs' (other users of the machine)
     held = locked_inodes()
-    assert [n for n in domain_ports(g.domain_id) if not any(lk.stat().st_ino in held for lk in lock_files(n))] == []
+    assert [n for n in domain_ports(g.domain_id) if (SHM / n).stat().st_mtime >= started
+            and not any(lk.stat().st_ino in held for lk in lock_files(n))] == []
     # a new lockstep run on the same domain: every sample of it goes around the loop and into the bag
     g2 = launch("lockstep", domain_id=g.domain_id)
     rec = g2.start("recorder", bag_dir=str(g2.workdir), bag_name="next")
