@@ -200,8 +200,8 @@ def run_example_4_2(cfg: Mapping[str, Any]) -> tuple[AdaptiveObserverController,
     return ctl, trace, theta
 
 
-def simulate_example_4_2(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
-    """Figures 4.2-4.4 and metrics for Example 4.2."""
+def simulate_example_4_2(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResult:
+    """Figures 4.2-4.4 (into ``out_dir``; none if ``None``) and metrics for Example 4.2."""
     ctl, tr, theta = run_example_4_2(cfg)
     form = ctl.form
     Z = np.array([form.lift_z(z) for z in tr.z])
@@ -233,8 +233,7 @@ def simulate_example_4_2(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResul
         "A4.5_margin": ctl.design.a45.margin,
         "P": ctl.design.feedback.P.tolist(),
     }
-    out_dir.mkdir(parents=True, exist_ok=True)
-    figures = _figures_4_2(out_dir, tr, Z, ctl, V)
+    figures = [] if out_dir is None else _figures_4_2(out_dir, tr, Z, ctl, V)
     comparison = [
         Comparison("q (dimension of Θ and Z)", float(form.q), 5.0,
                    "thesis layout kept with keep=['1*z2']; automatic reduction gives 4 (Z5 pairs with f_z2 ≡ 0)"),
@@ -381,8 +380,8 @@ def _drift_rate(t: FloatArray, th: FloatArray) -> float:
     return float(np.polyfit(t[half], np.linalg.norm(th[half], axis=1), 1)[0])
 
 
-def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
-    """Figures 4.6-4.8, the noise/σ-modification comparison and metrics for Example 4.3."""
+def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResult:
+    """Figures 4.6-4.8 (into ``out_dir``; none if ``None``), the noise/σ-modification comparison and metrics."""
     ctl, tr, ref = run_lugre(cfg)
     form = ctl.form
     sc = get(cfg, "sim")
@@ -435,8 +434,7 @@ def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
             metrics[f"noise_{label}_rms_e1_after_transient"] = _rms(en[a, 0])
         metrics["noise_std"] = std.tolist()
         metrics["noise_sigma"] = float(get(nc, "sigma"))
-    out_dir.mkdir(parents=True, exist_ok=True)
-    figures = _figures_lugre(out_dir, tr, xd, e, Z, ctl, noise_traces)
+    figures = [] if out_dir is None else _figures_lugre(out_dir, tr, xd, e, Z, ctl, noise_traces)
     comparison: list[Comparison] = []
     if P_th is not None:
         names = ("P11", "P12", "P21", "P22")

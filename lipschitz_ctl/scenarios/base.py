@@ -94,7 +94,7 @@ class CliOption:
 
 #: A design step returns one JSON-able mapping, or a list of them (one per case, e.g. Example 4.1).
 DesignFn = Callable[[Mapping[str, Any]], dict[str, Any] | list[dict[str, Any]]]
-SimulateFn = Callable[[Mapping[str, Any], Path], ScenarioResult]
+SimulateFn = Callable[[Mapping[str, Any], Path | None], ScenarioResult]
 RunFn = Callable[..., ScenarioResult]
 
 
@@ -113,7 +113,8 @@ class Scenario:
     design
         ``design(cfg) -> dict`` of JSON-able design values, or ``None``.
     simulate
-        ``simulate(cfg, out_dir) -> ScenarioResult`` (offline), or ``None``.
+        ``simulate(cfg, out_dir) -> ScenarioResult`` (offline), or ``None``;
+        ``out_dir=None`` computes the metrics without writing figures.
     run
         ``run(cfg, out_dir, *, mode, seconds, bag_dir) -> ScenarioResult`` over ROS, or ``None``.
     options

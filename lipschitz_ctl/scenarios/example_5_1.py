@@ -97,8 +97,23 @@ def _rms(x: FloatArray) -> list[float]:
     return np.sqrt(np.mean(x**2, axis=0)).tolist()
 
 
-def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
-    """Run one set of Table 5.1; Figure 5.(3+N) and the metrics of the module docstring."""
+def _figure(t: FloatArray, truth: FloatArray, res: Mapping[str, Any], case: Example51Case, out_dir: Path) -> Path:
+    """Figure 5.(3+N): theta1*, theta2* and both estimates, in the thesis's four panels."""
+    fig, axes = plotting.new_figure(4, title=f"Fig. 5.{3 + case.number}: Example 5.1, set {case.number}", height=2.2)
+    panels = [
+        ("(a) LS: theta1 [-]", "ls", 0),
+        ("(b) LS: theta2 [-]", "ls", 1),
+        ("(c) gradient: theta1 [-]", "gradient", 0),
+        ("(d) gradient: theta2 [-]", "gradient", 1),
+    ]
+    for ax, (ylabel, key, i) in zip(axes, panels):
+        plotting.plot_pair(ax, t, truth[:, i], res[key]["theta_star"][:, i], label=f"theta{i + 1}*(t)",
+                           est_label=f"estimate ({'least squares' if key == 'ls' else 'gradient'})", ylabel=ylabel)
+    return plotting.save(fig, out_dir / f"fig5_{3 + case.number}_example_5_1_set{case.number}.png")
+
+
+def simulate(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResult:
+    """Run one set of Table 5.1; Figure 5.(3+N) (into ``out_dir``; none if ``None``) and the metrics."""
     res = run_case(cfg)
     case: Example51Case = res["case"]
     data = res["data"]
@@ -123,18 +138,7 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
     metrics["gradient_better_theta1"] = metrics["rms_error"]["gradient"][0] < metrics["rms_error"]["ls"][0]
     metrics["ls_smoother_theta1"] = metrics["rms_rate"]["ls"][0] < metrics["rms_rate"]["gradient"][0]
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fig, axes = plotting.new_figure(4, title=f"Fig. 5.{3 + case.number}: Example 5.1, set {case.number}", height=2.2)
-    panels = [
-        ("(a) LS: theta1 [-]", "ls", 0),
-        ("(b) LS: theta2 [-]", "ls", 1),
-        ("(c) gradient: theta1 [-]", "gradient", 0),
-        ("(d) gradient: theta2 [-]", "gradient", 1),
-    ]
-    for ax, (ylabel, key, i) in zip(axes, panels):
-        plotting.plot_pair(ax, t, truth[:, i], res[key]["theta_star"][:, i], label=f"theta{i + 1}*(t)",
-                           est_label=f"estimate ({'least squares' if key == 'ls' else 'gradient'})", ylabel=ylabel)
-    path = plotting.save(fig, out_dir / f"fig5_{3 + case.number}_example_5_1_set{case.number}.png")
+    figures = [] if out_dir is None else [_figure(t, truth, res, case, out_dir)]
 
     comparison = [
         Comparison(f"set {case.number}: theta1 RMS error, least squares", metrics["rms_error"]["ls"][0], None,
@@ -146,7 +150,7 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
         Comparison(f"set {case.number}: RMS d(theta1_hat)/dt, gradient", metrics["rms_rate"]["gradient"][0], None, ""),
         Comparison("max |jump| of theta*_hat at resets", max(metrics["max_reset_jump"].values()), 0.0, "(5.53)"),
     ]
-    return ScenarioResult(metrics=metrics, comparison=comparison, figures=[path])
+    return ScenarioResult(metrics=metrics, comparison=comparison, figures=figures)
 
 
 SCENARIOS = [

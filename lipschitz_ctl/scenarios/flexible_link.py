@@ -279,8 +279,8 @@ def flexible_link_figures(runs: Mapping[str, Trajectory], out: Path) -> list[Pat
     return figs
 
 
-def simulate(cfg: Mapping[str, Any], out: Path) -> ScenarioResult:
-    """``lipschitz-ctl simulate flexible-link``: Sec. 2.6's two runs, Figures 2.1–2.4, metrics."""
+def simulate(cfg: Mapping[str, Any], out: Path | None) -> ScenarioResult:
+    """``lipschitz-ctl simulate flexible-link``: Sec. 2.6's two runs, Figures 2.1–2.4 (into ``out``), metrics."""
     d = build_design(cfg)
     sc = get(cfg, "sim")
     x0 = as_vector("sim.x0", sc["x0"], size=4)
@@ -309,7 +309,7 @@ def simulate(cfg: Mapping[str, Any], out: Path) -> ScenarioResult:
         Comparison("‖x(10 s)‖, u = −Kx̂", f["final_norm_x"], None, "thesis: converges rapidly"),
         Comparison("‖x − x̂‖(10 s), u = −Kx̂", f["final_norm_x_error"], None, "thesis: estimates converge"),
     ]
-    figures = flexible_link_figures(runs, out)
+    figures = [] if out is None else flexible_link_figures(runs, out)
     return ScenarioResult(metrics=metrics, comparison=comparison, figures=figures)
 
 

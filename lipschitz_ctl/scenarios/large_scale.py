@@ -330,15 +330,15 @@ def are_comparison(result: Mapping[str, Any]) -> list[Comparison]:
     return rows
 
 
-def simulate_large_scale_are(cfg: Mapping[str, Any], out: Path) -> ScenarioResult:
-    """Figures 3.3/3.4: Example 3.1 under the ARE design with 100L₁ and 10L₂."""
+def simulate_large_scale_are(cfg: Mapping[str, Any], out: Path | None) -> ScenarioResult:
+    """Figures 3.3/3.4 (into ``out``; none if ``None``): Example 3.1 under the ARE design with 100L₁ and 10L₂."""
     plant, _system, d = _are_design(cfg)
     res = d.as_dict()
     tr = simulate_loop(plant, [s.K for s in d.subsystems], [s.L for s in d.subsystems], **_sim_args(cfg))
     zero_K = [np.zeros((b.shape[1], b.shape[0])) for b in plant.B]
     zero_L = [np.zeros((c.shape[1], c.shape[0])) for c in plant.C]
     tr_ol = simulate_loop(plant, zero_K, zero_L, **_sim_args(cfg))
-    figs = [
+    figs = [] if out is None else [
         _subsystem_figure(tr, plant, 0, out / "figure_3_3.png",
                           title="Figure 3.3: Example 3.1, subsystem 1 (3.77), ARE route, observer gain 100 L1"),
         _subsystem_figure(tr, plant, 1, out / "figure_3_4.png",
@@ -391,8 +391,8 @@ def design_large_scale_lmi(cfg: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def simulate_large_scale_lmi(cfg: Mapping[str, Any], out: Path) -> ScenarioResult:
-    """Figures 3.1/3.2: Example 3.1 under the LMI design; the printed gains are simulated too."""
+def simulate_large_scale_lmi(cfg: Mapping[str, Any], out: Path | None) -> ScenarioResult:
+    """Figures 3.1/3.2 (into ``out``; none if ``None``): Example 3.1 under the LMI design and the printed gains."""
     plant = plant_from_config(cfg, variant="example")
     res = design_large_scale_lmi(cfg)
     system = system_of(plant)
@@ -408,7 +408,7 @@ def simulate_large_scale_lmi(cfg: Mapping[str, Any], out: Path) -> ScenarioResul
         split_block_diag(THESIS_LMI["L_D"], ns, ps, name="printed L_D"),
         **_sim_args(cfg),
     )
-    figs = [
+    figs = [] if out is None else [
         _subsystem_figure(tr, plant, 0, out / "figure_3_1.png",
                           title="Figure 3.1: Example 3.1, subsystem 1 (3.77), LMI route"),
         _subsystem_figure(tr, plant, 1, out / "figure_3_2.png",
@@ -547,25 +547,12 @@ def design_large_scale_diverging(cfg: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def simulate_large_scale_diverging(cfg: Mapping[str, Any], out: Path) -> ScenarioResult:
-    """Open loop vs LMI design on the diverging variant, in one figure with the certificate values."""
+def _diverging_figure(tr: Trace, tr_ol: Trace, res: Mapping[str, Any], alpha: float, out: Path) -> Path:
+    """Open loop vs LMI design in one figure, the certified α's in the title."""
     import matplotlib.pyplot as plt
 
-    plant = plant_from_config(cfg, variant="diverging")
-    res = design_large_scale_diverging(cfg)
-    ns = list(plant.sizes)
-    ms = [b.shape[1] for b in plant.B]
-    ps = [c.shape[0] for c in plant.C]
-    lmi = res["lmi"]
-    K_blocks = split_block_diag(lmi["K_D"], ms, ns, name="K_D")
-    L_blocks = split_block_diag(lmi["L_D"], ns, ps, name="L_D")
-    args = _sim_args(cfg)
-    tr = simulate_loop(plant, K_blocks, L_blocks, **args)
-    zero_K = [np.zeros((m, n)) for m, n in zip(ms, ns, strict=True)]
-    zero_L = [np.zeros((n, p)) for n, p in zip(ns, ps, strict=True)]
-    tr_ol = simulate_loop(plant, zero_K, zero_L, **args)
-    alpha = max(plant.alpha)
     ol = res["open_loop"]
+    lmi = res["lmi"]
     fig, axes = plotting.new_figure(3, title=(
         f"Lightly damped Example 3.1 variant at α = {alpha:g}: open loop diverges, LMI design converges"), height=3.0)
     axes[0].semilogy(tr_ol.t, tr_ol.norm_x, "r-", lw=1.4,
@@ -596,6 +583,26 @@ def simulate_large_scale_diverging(cfg: Mapping[str, Any], out: Path) -> Scenari
     )
     fig_path = plotting.save(fig, out / "diverging_open_vs_designed.png")
     plt.close("all")
+    return fig_path
+
+
+def simulate_large_scale_diverging(cfg: Mapping[str, Any], out: Path | None) -> ScenarioResult:
+    """Open loop vs LMI design on the diverging variant, in one figure with the certificate values (``out``)."""
+    plant = plant_from_config(cfg, variant="diverging")
+    res = design_large_scale_diverging(cfg)
+    ns = list(plant.sizes)
+    ms = [b.shape[1] for b in plant.B]
+    ps = [c.shape[0] for c in plant.C]
+    lmi = res["lmi"]
+    K_blocks = split_block_diag(lmi["K_D"], ms, ns, name="K_D")
+    L_blocks = split_block_diag(lmi["L_D"], ns, ps, name="L_D")
+    args = _sim_args(cfg)
+    tr = simulate_loop(plant, K_blocks, L_blocks, **args)
+    zero_K = [np.zeros((m, n)) for m, n in zip(ms, ns, strict=True)]
+    zero_L = [np.zeros((n, p)) for n, p in zip(ns, ps, strict=True)]
+    tr_ol = simulate_loop(plant, zero_K, zero_L, **args)
+    ol = res["open_loop"]
+    figures = [] if out is None else [_diverging_figure(tr, tr_ol, res, max(plant.alpha), out)]
     metrics = {
         "design": res,
         "closed_loop_lmi": trace_metrics(tr),
@@ -616,7 +623,7 @@ def simulate_large_scale_diverging(cfg: Mapping[str, Any], out: Path) -> Scenari
         Comparison("‖x(T)‖ LMI design", metrics["closed_loop_lmi"]["final_norm_x"], None,
                    "converged" if metrics["closed_loop_lmi"]["converged"] else "did not converge"),
     ]
-    return ScenarioResult(metrics=metrics, comparison=rows, figures=[fig_path], notes=[])
+    return ScenarioResult(metrics=metrics, comparison=rows, figures=figures, notes=[])
 
 
 SCENARIOS = [
