@@ -332,20 +332,21 @@ def inertia_drift_terms(tr: ClosedLoopTrace, cfg: Mapping[str, Any], *, after: f
 
 
 def adaptation_off_metrics(frozen: ClosedLoopTrace, runs: list[tuple[list[float], ClosedLoopTrace]],
-                           lower: FloatArray, upper: FloatArray, *, labels: tuple[str, ...]) -> dict[str, Any]:
+                           lower: FloatArray, upper: FloatArray, *, labels: tuple[str, ...], after: float = 2.0
+                           ) -> dict[str, Any]:
     """The effect of turning adaptation off (Gamma_1 = 0) for each gain set in ``runs``.
 
     Returns ``{"gamma1_zero": {peak_abs_e1, rms_e1}, label: {gamma1, peak_abs_e1, rms_e1,
     rms_ratio, peak_ratio, estimates_in_box, I_hat_mean, I_mean, d_hat_rms_error, d_std}}``;
-    the ratios are (with adaptation) / (Gamma_1 = 0), after the first 2-s cycle, so a ratio
-    below 1 means the estimator improves tracking.
+    the ratios are (with adaptation) / (Gamma_1 = 0), after ``after`` s (the first 2-s cycle), so a
+    ratio below 1 means the estimator improves tracking.
     """
     if len(labels) != len(runs):
         raise ConfigError(f"need one label per run, got {len(labels)} labels for {len(runs)} runs")
-    base = tracking_metrics(frozen)
+    base = tracking_metrics(frozen, after=after)
     out: dict[str, Any] = {"gamma1_zero": {"peak_abs_e1": base["peak_abs_e1"], "rms_e1": base["rms_e1"]}}
     for label, (gain, tr) in zip(labels, runs):
-        m = tracking_metrics(tr)
+        m = tracking_metrics(tr, after=after)
         assert tr.theta_hat is not None
         out[label] = {
             "gamma1": [float(g) for g in gain],
@@ -354,7 +355,7 @@ def adaptation_off_metrics(frozen: ClosedLoopTrace, runs: list[tuple[list[float]
             "rms_ratio": m["rms_e1"] / base["rms_e1"],
             "peak_ratio": m["peak_abs_e1"] / base["peak_abs_e1"],
             "estimates_in_box": bool(np.all((tr.theta_hat > lower) & (tr.theta_hat < upper))),
-            **estimator_metrics(tr),
+            **estimator_metrics(tr, after=after),
         }
     return out
 
@@ -479,8 +480,8 @@ def experiment_comparison(cfg: Mapping[str, Any], metrics: Mapping[str, Any]) ->
 experiment_figures = _figures
 
 
-def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
-    """Run Sec. 5.2.3 offline: adaptive, ideal, Gamma_1 = 0 and faster-adaptation runs; Figs. 5.9-5.15."""
+def simulate(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResult:
+    """Run Sec. 5.2.3 offline: adaptive, ideal, Gamma_1 = 0 and faster-adaptation runs; Figs. 5.9-5.15 (``out_dir``)."""
     ad = run_closed_loop(cfg, "adaptive")
     progress.update(0.25)
     ideal = run_closed_loop(cfg, "ideal")
@@ -497,8 +498,9 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
         fast_gain = get(cfg, "sim.fast_gamma1")
         fast = run_closed_loop(_with_gamma1(cfg, fast_gain), "adaptive")
         progress.update(0.7)
-        metrics["no_adaptation"] = tracking_metrics(frozen)
-        fm = tracking_metrics(fast)
+        after = float(metrics["metrics_after_s"])  # 0 for a run shorter than the first 2-s cycle
+        metrics["no_adaptation"] = tracking_metrics(frozen, after=after)
+        fm = tracking_metrics(fast, after=after)
         assert fast.theta_hat is not None
         fm["gamma1"] = list(fast_gain)
         fm["estimates_in_box"] = bool(np.all((fast.theta_hat > lower) & (fast.theta_hat < upper)))
@@ -516,9 +518,9 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
         progress.update(0.85)
         metrics["adaptation_off"] = adaptation_off_metrics(
             frozen, [(list(get(cfg, "estimator.gamma1")), ad), (list(documented_gain), documented)],
-            lower, upper, labels=("printed", "documented"),
+            lower, upper, labels=("printed", "documented"), after=after,
         )
-        metrics["adaptation_off"]["printed"]["I0_drift_terms"] = inertia_drift_terms(ad, cfg)
+        metrics["adaptation_off"]["printed"]["I0_drift_terms"] = inertia_drift_terms(ad, cfg, after=after)
         notes.append(
             "ratios < 1 mean the estimator improves tracking over Gamma_1 = 0: "
             f"printed Gamma_1 rms ratio {metrics['adaptation_effect']['printed_gains_rms_ratio']:.3f}, "
@@ -526,8 +528,7 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
             f"documented Gamma_1 {metrics['adaptation_off']['documented']['rms_ratio']:.3f}"
         )
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    figures = experiment_figures(cfg, ad, ideal, out_dir)
+    figures = [] if out_dir is None else experiment_figures(cfg, ad, ideal, out_dir)
     comparison = experiment_comparison(cfg, metrics)
     return ScenarioResult(metrics=metrics, comparison=comparison, figures=figures, notes=notes)
 
