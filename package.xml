@@ -17,6 +17,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- pydantic >= 2 (the configuration schemas); Ubuntu 24.04's python3-pydantic is 1.10, hence pip -->
+  <exec_depend>python3-pydantic-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rich</exec_depend>
   <exec_depend>python3-control-pip</exec_depend>

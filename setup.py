@@ -25,7 +25,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
     ],
-    install_requires=["numpy", "scipy", "PyYAML"],
+    install_requires=["numpy", "scipy", "PyYAML", "pydantic>=2.6"],
     zip_safe=False,
     maintainer="lipschitz_ctl developers",
     maintainer_email="dev@lipschitz-ctl.invalid",

@@ -1,0 +1,113 @@
+"""Schema of ``config/flexible-link.yaml`` (Example 2.1, Sec. 2.6)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from .base import Buffer, ScenarioSchema, Section, fail, samples
+from .fields import choice, flag, integer, matrix, number, optional, vector
+
+#: The model (2.59) is written for four states: Φ acts on x₃ and enters ẋ₄.
+N = 4
+#: A sampled Jacobian per sample in the A2.1 check; more than this is minutes of work for no gain.
+MAX_LIPSCHITZ_SAMPLES = 100_000
+
+Solution = Annotated[str, choice("antistabilizing", "stabilizing")]
+Transform = Annotated[list[float], vector(size=N, gt=0)]
+Positive = Annotated[float, number(gt=0)]
+
+
+class Model(Section):
+    A: Annotated[list[list[float]], matrix(rows=N, cols=N)]
+    B: Annotated[list[list[float]], matrix(rows=N)]
+    C: Annotated[list[list[float]], matrix(cols=N)]
+    phi_gain: Annotated[float, number(ge=0)]
+
+
+class Observer(Section):
+    poles: Annotated[list[float], vector(size=N, lt=0)]
+    L1: Annotated[list[list[float]] | None, optional(matrix(rows=N))] = None
+    T: Transform
+    gamma_prime: Positive
+    eps: Positive
+    eta: Positive
+    solution: Solution = "antistabilizing"
+
+
+class Controller(Section):
+    poles: Annotated[list[float], vector(size=N, lt=0)]
+    K1: Annotated[list[list[float]] | None, optional(matrix(cols=N))] = None
+    T: Transform
+    gamma_prime: Positive
+    eta: Positive
+    solution: Solution = "antistabilizing"
+
+
+class LipschitzCheck(Section):
+    box: Positive
+    samples: Annotated[int, integer(ge=1, le=MAX_LIPSCHITZ_SAMPLES)]
+
+
+class Sim(Section):
+    t_final: Positive
+    dt: Positive
+    plant_substeps: Annotated[int, integer(ge=1, le=1000)]
+    sampled: Annotated[bool, flag()] = False
+    x0: Annotated[list[float], vector(size=N)]
+    xhat0: Annotated[list[float], vector(size=N)]
+    settle_fraction: Annotated[float, number(gt=0, lt=1)]
+
+
+class Thesis(Section):
+    """Printed values of Sec. 2.6 (compared with ours in the tables)."""
+
+    delta_o: Positive
+    delta_c: Positive
+    P_o: Annotated[list[list[float]], matrix(rows=N, cols=N, symmetric=True)]
+    L_prime: Annotated[list[list[float]], matrix(rows=N)]
+    L: Annotated[list[list[float]], matrix(rows=N)]
+    P_c: Annotated[list[list[float]], matrix(rows=N, cols=N, symmetric=True)]
+    K_prime: Annotated[list[list[float]], matrix(cols=N)]
+    K: Annotated[list[list[float]], matrix(cols=N)]
+    K1: Annotated[list[list[float]], matrix(cols=N)]
+
+
+class Schema(ScenarioSchema):
+    model: Model
+    observer: Observer
+    controller: Controller
+    lipschitz_check: LipschitzCheck | None = None
+    sim: Sim
+    thesis: Thesis
+
+    short_run = ("sim.t_final=0.02",)
+
+    def check(self) -> None:
+        m = self.model
+        p, nu = len(m.C), len(m.B[0])
+        if self.observer.L1 is not None and len(self.observer.L1[0]) != p:
+            fail("observer.L1", f"must be {N}x{p} (n x p: p = rows of model.C)",
+                 f"{len(self.observer.L1)}x{len(self.observer.L1[0])}")
+        if self.controller.K1 is not None and len(self.controller.K1) != nu:
+            fail("controller.K1", f"must be {nu}x{N} (m x n: m = columns of model.B)",
+                 f"{len(self.controller.K1)}x{N}")
+        for key in ("L_prime", "L"):
+            got = getattr(self.thesis, key)
+            if len(got[0]) != p:
+                fail(f"thesis.{key}", f"must be {N}x{p} (n x p, as model.C)", f"{len(got)}x{len(got[0])}")
+        for key in ("K_prime", "K", "K1"):
+            got = getattr(self.thesis, key)
+            if len(got) != nu:
+                fail(f"thesis.{key}", f"must be {nu}x{N} (m x n, as model.B)", f"{len(got)}x{N}")
+        s = self.sim
+        if s.t_final < s.dt:
+            fail("sim.t_final", f"must be >= sim.dt = {s.dt:g} (at least one period)", s.t_final)
+
+    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
+        # Per run and sample: x, x_hat (n each), u (m) and t, float64; two runs (u = 0 and u = -K x_hat);
+        # the metrics add about n + 3 temporaries of the same length.
+        tf = self.sim.t_final if t_final is None else t_final
+        n_u = len(self.model.B[0])
+        per_sample = 8 * (2 * (2 * N + n_u + 1) + N + 3)
+        return [Buffer(((t_key, tf), ("sim.dt", self.sim.dt)), samples(tf, self.sim.dt), per_sample,
+                       "x, x_hat, u per period, two runs")]
