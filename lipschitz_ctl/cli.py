@@ -41,17 +41,29 @@ def _print_json(value: Any) -> None:
     sys.stdout.write(dumps(value) + "\n")
 
 
-def _scenario_config(args: argparse.Namespace) -> dict[str, Any]:
-    from .config import load_scenario_config
+def _overrides(args: argparse.Namespace) -> list[str]:
     from .scenarios import get_scenario
 
-    scenario = get_scenario(args.scenario)
     overrides = list(args.set or [])
-    for opt in scenario.options:
+    for opt in get_scenario(args.scenario).options:
         value = getattr(args, opt.key.replace(".", "_"), None)
         if value is not None:
             overrides.append(f"{opt.key}={value}")
-    return load_scenario_config(scenario.name, config_file=args.config, overrides=overrides)
+    return overrides
+
+
+def _scenario_config(args: argparse.Namespace) -> dict[str, Any]:
+    """The validated configuration (one-line ConfigError naming the key of a bad value)."""
+    from .config import load_scenario_config
+
+    return load_scenario_config(args.scenario, config_file=args.config, overrides=_overrides(args))
+
+
+def _naming_changes(args: argparse.Namespace) -> Any:
+    """Context naming the user's --set/--config in errors of the design or run itself."""
+    from .config import naming_changes
+
+    return naming_changes(_overrides(args), args.config)
 
 
 def _add_config_args(p: argparse.ArgumentParser) -> None:
@@ -115,7 +127,9 @@ def cmd_design(args: argparse.Namespace) -> int:
     scenario = get_scenario(args.scenario)
     if scenario.design is None:
         raise ConfigError(f"scenario {scenario.name!r} has no design step; try `simulate`")
-    result = scenario.design(_scenario_config(args))
+    cfg = _scenario_config(args)
+    with _naming_changes(args):
+        result = scenario.design(cfg)
     if args.json:
         _print_json(result)
     else:
@@ -134,7 +148,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise ConfigError(f"scenario {scenario.name!r} has no offline simulation")
     out = args.out or Path("out") / scenario.name
     cfg = _scenario_config(args)
-    with activity(f"simulate {scenario.name}"):
+    with activity(f"simulate {scenario.name}"), _naming_changes(args):
         result = scenario.simulate(cfg, out)
     finish_result(scenario.name, result, out, as_json=args.json)
     return 0
@@ -149,7 +163,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ConfigError(f"scenario {scenario.name!r} has no ROS run; try `simulate`")
     out = args.out or Path("out") / f"{scenario.name}-ros"
     cfg = _scenario_config(args)
-    with activity(f"run {scenario.name} over ROS 2 ({args.mode})"):
+    if args.seconds is not None:
+        from .config_schemas import check_run_length
+
+        check_run_length(scenario.name, cfg, args.seconds)
+    with activity(f"run {scenario.name} over ROS 2 ({args.mode})"), _naming_changes(args):
         result = scenario.run(cfg, out, mode=args.mode, seconds=args.seconds, bag_dir=args.bag)
     finish_result(scenario.name, result, out, as_json=args.json)
     return 0
