@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -36,9 +37,10 @@ from ..design.adaptive import (
     build_modified_form,
     check_a45,
     design_adaptive,
+    gamma_matrix,
     implied_Q,
 )
-from ..errors import ConfigError
+from ..errors import ConfigError, ValidationError
 from ..models import example_4_2 as ex42
 from ..models.lugre_link import LuGreLink
 from ..validation import as_vector
@@ -338,20 +340,38 @@ def design_lugre(cfg: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _variant(base: AdaptiveDesign, *, sigma: float | None, gamma: Any | None) -> AdaptiveDesign:
+    """``base`` with another Γ (4.37) and/or σ (4.46): the modified form, c, P (4.39) and the A4.5 checks
+    depend on neither, so they are not recomputed."""
+    changes: dict[str, Any] = {}
+    if gamma is not None:
+        changes["Gamma"] = gamma_matrix(base.form, gamma)
+    if sigma is not None:
+        if not (np.isfinite(sigma) and sigma >= 0):
+            raise ValidationError(f"sigma (4.46) must be >= 0, got {sigma}")
+        changes["sigma"] = float(sigma)
+    return replace(base, **changes)
+
+
 def run_lugre(
     cfg: Mapping[str, Any], *, sigma: float | None = None, noise_std: Any | None = None, seed: int = 0,
-    t_final: float | None = None, gamma: Any | None = None,
+    t_final: float | None = None, gamma: Any | None = None, base: AdaptiveDesign | None = None,
 ) -> tuple[AdaptiveObserverController, ClosedLoopTrace, SinusoidReference]:
     """Design and run the sampled-data LuGre loop; returns (controller, trace, reference).
 
     ``gamma`` replaces the configured Γ (e.g. a negligible Γ for the baseline
     without adaptation: Θ̂ stays at Θ̂(0) = 0, leaving feedback + feedforward).
+    ``base``, the configured design of an earlier run, is reused instead of
+    designing again (only Γ and σ change between the runs of :func:`simulate_lugre`).
     """
     link, system, ref = _lugre_parts(cfg)
-    dc = dict(get(cfg, "design"))
-    if gamma is not None:
-        dc["Gamma"] = gamma
-    design = _design_from_cfg(system, dc, sigma=sigma)
+    if base is not None:
+        design = _variant(base, sigma=sigma, gamma=gamma)
+    else:
+        dc = dict(get(cfg, "design"))
+        if gamma is not None:
+            dc["Gamma"] = gamma
+        design = _design_from_cfg(system, dc, sigma=sigma)
     sc = get(cfg, "sim")
     ctl = AdaptiveObserverController(design, theta_hat0=sc.get("theta_hat0"), z_hat0=sc.get("z_hat0"),
                                      reference=ref)
@@ -414,7 +434,7 @@ def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResu
         "max_abs_P_minus_thesis": None if P_th is None else float(np.max(np.abs(P - P_th))),
     }
     if sc.get("baseline_without_adaptation", False):
-        _, trb, _ = run_lugre(cfg, gamma=1e-12)
+        _, trb, _ = run_lugre(cfg, gamma=1e-12, base=ctl.design)
         eb = trb.x - np.array([ref.state(float(t)) for t in trb.t])
         metrics["baseline_rms_e1_after_transient"] = _rms(eb[trb.t > transient, 0])
     nc = cfg.get("noise", {}) or {}
@@ -424,7 +444,7 @@ def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResu
         seed = int(nc.get("seed", 0))
         T = float(get(nc, "t_final"))
         for label, sig in (("no_sigma", 0.0), ("sigma", float(get(nc, "sigma")))):
-            _, trn, _ = run_lugre(cfg, sigma=sig, noise_std=std, seed=seed, t_final=T)
+            _, trn, _ = run_lugre(cfg, sigma=sig, noise_std=std, seed=seed, t_final=T, base=ctl.design)
             noise_traces[label] = trn
             en = trn.x - np.array([ref.state(float(t)) for t in trn.t])
             a = trn.t > transient
