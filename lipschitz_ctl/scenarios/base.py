@@ -114,7 +114,8 @@ class Scenario:
         ``design(cfg) -> dict`` of JSON-able design values, or ``None``.
     simulate
         ``simulate(cfg, out_dir) -> ScenarioResult`` (offline), or ``None``;
-        ``out_dir=None`` computes the metrics without writing figures.
+        ``out_dir=None`` computes the metrics without writing figures. A
+        simulation runs the scenario's whole design step itself.
     run
         ``run(cfg, out_dir, *, mode, seconds, bag_dir) -> ScenarioResult`` over ROS, or ``None``.
     options

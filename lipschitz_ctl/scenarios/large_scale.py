@@ -307,7 +307,12 @@ def _are_design(cfg: Mapping[str, Any]) -> tuple[LargeScalePlant, LargeScaleSyst
 def design_large_scale_are(cfg: Mapping[str, Any]) -> dict[str, Any]:
     """``design large-scale-are``: γ, P1, Pt1, P2, Pt2, K1, K2, L1, L2 (3.56, unamplified), conditions."""
     _plant, system, d = _are_design(cfg)
-    out = d.as_dict()
+    return _are_result(cfg, system, d)
+
+
+def _are_result(cfg: Mapping[str, Any], system: LargeScaleSystem, d: Any) -> dict[str, Any]:
+    """The ARE design as a dict, with the (3.21) certificate of its gains when ``certificate.enabled``."""
+    out: dict[str, Any] = d.as_dict()
     if bool(cfg.get("certificate", {}).get("enabled", False)):
         cert = certify_gains(system, d.K_D, d.L_D, margin=float(get(cfg, "certificate.margin")))
         out["certificate_3_21"] = cert.as_dict()
@@ -332,8 +337,8 @@ def are_comparison(result: Mapping[str, Any]) -> list[Comparison]:
 
 def simulate_large_scale_are(cfg: Mapping[str, Any], out: Path | None) -> ScenarioResult:
     """Figures 3.3/3.4 (into ``out``; none if ``None``): Example 3.1 under the ARE design with 100L₁ and 10L₂."""
-    plant, _system, d = _are_design(cfg)
-    res = d.as_dict()
+    plant, system, d = _are_design(cfg)
+    res = _are_result(cfg, system, d)
     tr = simulate_loop(plant, [s.K for s in d.subsystems], [s.L for s in d.subsystems], **_sim_args(cfg))
     zero_K = [np.zeros((b.shape[1], b.shape[0])) for b in plant.B]
     zero_L = [np.zeros((c.shape[1], c.shape[0])) for c in plant.C]
@@ -509,8 +514,8 @@ def design_large_scale_diverging(cfg: Mapping[str, Any]) -> dict[str, Any]:
     lmi_cert = certify_gains(system, d.K_D, d.L_D, margin=cert_margin)
     sweep = []
     for m in get(cfg, "lmi.margin_sweep"):
-        try:
-            ds = design_lmi(system, lmi_options(cfg, margin=float(m)))
+        try:  # the configured margin's design is d already
+            ds = d if float(m) == lmi_options(cfg).margin else design_lmi(system, lmi_options(cfg, margin=float(m)))
             sweep.append({"margin": float(m), "status": ds.status, "alpha_certified": ds.alpha_certified})
         except LipschitzCtlError as exc:
             sweep.append({"margin": float(m), "status": f"failed: {exc}", "alpha_certified": 0.0})
