@@ -57,7 +57,7 @@ SymMatrix = Annotated[list[list[float]], matrix(symmetric=True)]
 class AdaptiveDesign(Section):
     """``design`` of (4.36)-(4.39): feedback c (or poles), Q, P_z, Q_z, Γ, σ and the sampling box."""
 
-    c: Annotated[list[float] | None, optional(vector(gt=0))] = None
+    c: Annotated[list[float] | None, optional(vector())] = None
     poles: Annotated[list[float] | None, optional(vector(lt=0))] = None
     theta_sign: Annotated[list[float], list_of(_sign, "signs 1 or -1")]
     Q: SymMatrix
@@ -73,7 +73,11 @@ class AdaptiveDesign(Section):
 
 
 def check_design(d: AdaptiveDesign, *, n: int, m: int, p: int, where: str = "design") -> None:
-    """Shapes against the system (state n, unmeasured state m, p parameters) and definiteness."""
+    """Shapes against the system (state n, unmeasured state m, p parameters), (4.39) and A4.5.
+
+    Both Chapter 4 examples have M = [[0, 1], [0, 0]] and h = [0, h2], h2 > 0, so M - h cᵀ
+    is Hurwitz exactly when every c_i > 0.
+    """
     if (d.c is None) == (d.poles is None):
         fail(f"{where}.c", f"must be given, or {where}.poles instead, not both (exactly one of the two)",
              d.c)
@@ -81,6 +85,9 @@ def check_design(d: AdaptiveDesign, *, n: int, m: int, p: int, where: str = "des
         v = getattr(d, key)
         if v is not None and len(v) != n:
             fail(f"{where}.{key}", f"must have n = {n} entries (the state x)", v)
+    for i, c in enumerate(d.c or ()):
+        if not c > 0:
+            fail(f"{where}.c[{i}]", "must be > 0 ((4.39): M - h cᵀ must be Hurwitz, i.e. every c_i > 0 here)", c)
     if len(d.theta_sign) != p:
         fail(f"{where}.theta_sign", f"must have p = {p} entries (one per unknown θ)", d.theta_sign)
     if len(d.Q) != n:
@@ -93,6 +100,11 @@ def check_design(d: AdaptiveDesign, *, n: int, m: int, p: int, where: str = "des
             fail(f"{where}.{key}", f"must be {m}x{m} (size of the unmeasured state z)", v)
     if not positive_definite(d.P_z):
         fail(f"{where}.P_z", "must be positive definite (A4.5: P_z = P_zᵀ > 0)", d.P_z)
+    labels = {f"{c}*z{j}" for c in ["1", *(f"theta{k}" for k in range(1, p + 1))] for j in range(1, m + 1)}
+    for i, label in enumerate(d.keep):
+        if label not in labels:
+            fail(f"{where}.keep[{i}]", f"must name a component of the modified form (4.15), one of {sorted(labels)}",
+                 label)
     if d.sample_low is not None and d.sample_high is not None:
         for i, (lo, hi) in enumerate(zip(d.sample_low, d.sample_high)):
             if not hi > lo:

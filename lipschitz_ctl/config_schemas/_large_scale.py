@@ -10,19 +10,26 @@ from .fields import Invalid, flag, integer, list_of, number, vector
 #: Example 3.1 and its variant: two subsystems of orders 2 and 3, one input and one output each.
 SIZES = (2, 3)
 #: Bytes per recorded sample and run: t, x (5), x̂ (5), u (2) kept as lists of small numpy arrays,
-#: then stacked into arrays, plus the metrics' norms (measured ~0.5 KiB).
-BYTES_PER_SAMPLE = 768
+#: then stacked into arrays, plus the metrics' norms (measured: 345 B).
+BYTES_PER_SAMPLE = 512
 Positive = Annotated[float, number(gt=0)]
+#: Remark 3.12's ε′ᵢ/εᵢ (the thesis uses 10 and 100). Beyond ~1e6 the observer gain makes the (3.21)
+#: certificate LMIs too ill-conditioned: at 1e9 both CLARABEL and SCS end "optimal_inaccurate" after 8 s.
+MAX_AMPLIFICATION = 1e6
+
+
+#: cvxpy solvers that accept semidefinite constraints (the LMIs (3.28)-(3.41) are SDPs).
+SDP_SOLVERS = ("CLARABEL", "SCS", "MOSEK", "CVXOPT", "SDPA", "COPT")
 
 
 def _solver(value: Any) -> str:
-    if not isinstance(value, str) or not value.strip():
-        raise Invalid("must be a cvxpy solver name such as 'CLARABEL'", value)
+    if not isinstance(value, str) or value not in SDP_SOLVERS:
+        raise Invalid(f"must be a cvxpy solver of semidefinite programs, one of {list(SDP_SOLVERS)}", value)
     return value
 
 
 class Plant(Section):
-    alpha: Annotated[list[float], vector(size=len(SIZES), ge=0)]
+    alpha: Annotated[list[float], vector(size=len(SIZES), gt=0)]
     x0: Annotated[float, number()]
     xhat0: Annotated[float, number()]
 
@@ -36,7 +43,7 @@ class Tuning(Section):
     eps1: Positive = 1.0
     eps2: Positive = 1.0
     eps3: Positive = 1.0
-    amplification: Annotated[float, number(ge=1)] = 1.0
+    amplification: Annotated[float, number(ge=1, le=MAX_AMPLIFICATION)] = 1.0
 
 
 class Lmi(Section):

@@ -169,7 +169,8 @@ class ScenarioSchema(Section):
     of ``t_final`` seconds keeps in memory).
 
     ``short_run`` lists ``dotted.key=value`` overrides that turn the scenario
-    into a run of a few periods (used by the configuration fuzz test).
+    into a quick run (a few periods, the cheapest design sweep) for the
+    configuration fuzz test.
     """
 
     short_run: ClassVar[tuple[str, ...]] = ()

@@ -11,8 +11,8 @@ from .fields import integer, number, optional, vector
 #: (4.49): x in R^2, z in R^2, two unknown parameters θ.
 N, NZ, P = 2, 2, 2
 #: Bytes per recorded sample of the continuous-time run: the joint state row, t, u, kept as Python objects,
-#: stacked into arrays, plus Z, V and V' evaluated at every sample by the metrics (measured ~0.6 KiB).
-BYTES_PER_SAMPLE = 1024
+#: stacked into arrays, plus Z, V and V' evaluated at every sample by the metrics (measured: 410 B).
+BYTES_PER_SAMPLE = 640
 Positive = Annotated[float, number(gt=0)]
 
 

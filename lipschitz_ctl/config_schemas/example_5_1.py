@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
 from pydantic import Field
@@ -73,6 +74,9 @@ class Schema(ScenarioSchema):
         if not s.skip < s.t_final - s.dt:
             fail("sim.skip", f"must be < sim.t_final - sim.dt = {s.t_final - s.dt:g} (RMS errors need samples)",
                  s.skip)
+        if p.input_hold > s.t_final:
+            fail("plant.input_hold", f"must be <= sim.t_final = {s.t_final:g} (the input is held within the run)",
+                 p.input_hold)
         if p.input_hold < s.dt * (1 - 1e-9):
             fail("plant.input_hold", f"must be >= sim.dt = {s.dt:g} (the input is held over whole steps)",
                  p.input_hold)
@@ -80,14 +84,25 @@ class Schema(ScenarioSchema):
             fail("estimator.window", f"must be >= sim.dt = {s.dt:g} (one sample per window at least)", e.window)
         if len(e.orders) != N_PARAMS:
             fail("estimator.orders", f"must list {N_PARAMS} orders (θ1*, θ2*)", e.orders)
+        self._check_filter_loop()
         if not e.rho0 > e.rho1:
             fail("estimator.rho1", f"must be < estimator.rho0 = {e.rho0:g} ((5.49b): rho0 > rho1 > 0)", e.rho1)
 
+    def _check_filter_loop(self) -> None:
+        """z_f is driven by z = θ1 u_f + θ2 z_f: per step z_f <- (a_d + (1 - a_d) θ2) z_f, a_d = exp(-a dt)."""
+        a_d = math.exp(-self.plant.filter_pole * self.sim.dt)
+        low, high = -(1 + a_d) / (1 - a_d), 1.0
+        for set_number, case in self.cases.items():
+            if not low < case.theta2 < high:
+                fail(f"cases[{set_number}].theta2", f"must lie in ({low:.4g}, 1): the filter loop z_f = H[z] with "
+                     "z = θ1 u_f + θ2 z_f is unstable otherwise (plant.filter_pole, sim.dt)", case.theta2)
+
     def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
         # The recorded plant (t, u, noise, z, phi, θ*: 8 floats), per estimator θ*, θ̂ (sum of orders + 1
-        # coefficients), error, reset jump and flag, and the metrics' differences (~6 floats).
+        # coefficients), error, reset jump and flag, and the metrics' differences and masks (measured: 340 B
+        # per sample with the shipped orders).
         coeffs = sum(o + 1 for o in self.estimator.orders)
-        per_sample = 8 * (8 + 2 * (N_PARAMS + coeffs + 3) + 6)
+        per_sample = 8 * (16 + 2 * (N_PARAMS + coeffs + 3) + 12)
         tf = self.sim.t_final if t_final is None else t_final
         return [Buffer(((t_key, tf), ("sim.dt", self.sim.dt)), samples(tf, self.sim.dt), per_sample,
                        "plant record and both estimators' outputs per step")]

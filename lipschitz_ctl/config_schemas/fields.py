@@ -37,6 +37,10 @@ from pydantic_core import PydanticCustomError
 
 #: The pydantic error type every check of this package raises.
 ERROR_TYPE = "config"
+#: Largest magnitude of any real configuration value. No quantity of these examples is within many decades of
+#: it in its unit (the largest shipped value is 3e5); beyond it a value is a typo or a unit error, and a few
+#: products of such values overflow double precision inside the designs and simulations.
+MAX_MAGNITUDE = 1e12
 
 
 class Invalid(Exception):
@@ -100,6 +104,8 @@ def check_number(
         raise Invalid(expected, value) from None
     if not math.isfinite(x):
         raise Invalid(expected, value)
+    if abs(x) > MAX_MAGNITUDE:
+        raise Invalid(f"{expected} (and of magnitude <= {MAX_MAGNITUDE:g})", value)
     if (gt is not None and not x > gt) or (ge is not None and not x >= ge):
         raise Invalid(expected, value)
     if (lt is not None and not x < lt) or (le is not None and not x <= le):
@@ -117,6 +123,8 @@ def check_integer(value: Any, *, ge: int | None = None, le: int | None = None) -
         if not math.isfinite(value) or value != int(value):
             raise Invalid(expected, value)
         value = int(value)
+    if abs(value) > MAX_MAGNITUDE and le is None:
+        raise Invalid(f"{expected} (and of magnitude <= {MAX_MAGNITUDE:g})", value)
     if (ge is not None and value < ge) or (le is not None and value > le):
         raise Invalid(expected, value)
     return int(value)

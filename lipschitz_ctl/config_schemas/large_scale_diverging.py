@@ -24,7 +24,7 @@ class Plant(Section):
     zeta: Positive
     omega: Positive
     real_pole: Positive
-    alpha: Annotated[list[float], vector(size=len(SIZES), ge=0)]
+    alpha: Annotated[list[float], vector(size=len(SIZES), gt=0)]
     x0: Annotated[float, number()]
     xhat0: Annotated[float, number()]
 
@@ -62,7 +62,7 @@ class Schema(ScenarioSchema):
     threshold: Threshold
     sim: DivergingSim
 
-    short_run = ("sim.t_final=0.02",)
+    short_run = ("sim.t_final=0.02", "lmi.margin_sweep=[0.5]")
 
     def check(self) -> None:
         check_tunings(self.are.plain, "are.plain")

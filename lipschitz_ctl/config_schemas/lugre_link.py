@@ -10,9 +10,9 @@ from .fields import flag, integer, matrix, number, optional, vector
 
 #: (4.53): ζ = [s, ṡ], one friction state z, θ = [θ1, θ2, θ3].
 N, NZ, P = 2, 1, 3
-#: Bytes per recorded sample of a sampled-data run (five lists of small arrays, then arrays, plus the
-#: reference, error and Z arrays of the metrics; measured ~0.9 KiB).
-BYTES_PER_SAMPLE = 1536
+#: Bytes per recorded sample and run of a sampled-data run (five lists of small arrays, then arrays, plus
+#: the reference, error and Z arrays of the metrics; measured: 720 B).
+BYTES_PER_SAMPLE = 1024
 Positive = Annotated[float, number(gt=0)]
 
 

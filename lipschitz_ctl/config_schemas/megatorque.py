@@ -6,6 +6,7 @@ observer, estimator, controller) and the bag replay.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
 from .base import Buffer, ScenarioSchema, Section, fail, samples
@@ -18,8 +19,13 @@ NonNegative = Annotated[float, number(ge=0)]
 Coefficients = Annotated[list[float], vector(size=N_COEF)]
 Gains = Annotated[list[float], vector(size=N_COEF, ge=0)]
 #: Bytes per control period and closed-loop run: 21 recorded floats (t, x, q, qd measured, tau, θ̂, θ*)
-#: plus the trace's derived arrays (q, qd, applied tau, q_d1, I, d: 10 floats) and temporaries.
+#: plus the trace's derived arrays (q, qd, applied tau, q_d1, I, d: 10 floats) and temporaries (measured: 208 B).
 BYTES_PER_TICK_AND_RUN = 320
+#: (5.91) is a smooth approximation of the box by sum |z_i|^q; beyond this exponent |z|^q overflows just
+#: outside the box (1.01^q) while giving no better approximation.
+MAX_PROJECTION_Q = 100.0
+#: Real-axis stability limit of classical RK4 (|1 + x + x^2/2 + x^3/6 + x^4/24| < 1 for -2.785 < x < 0).
+RK4_LIMIT = 2.785
 
 
 def _window(value: Any) -> list[float]:
@@ -30,6 +36,11 @@ def _window(value: Any) -> list[float]:
 
 
 Window = Annotated[list[float], custom(_window)]
+
+
+def _min_eigenvalue(a: float, b: float, d: float) -> float:
+    """Smallest eigenvalue of the symmetric 2x2 matrix [[a, b], [b, d]]."""
+    return 0.5 * (a + d) - math.sqrt(0.25 * (a - d) ** 2 + b * b)
 
 
 class Arm(Section):
@@ -78,7 +89,7 @@ class Estimator(Section):
     theta0: Coefficients
     lower: Coefficients
     upper: Coefficients
-    projection_q: Annotated[float, number(ge=2)]
+    projection_q: Annotated[float, number(ge=2, le=MAX_PROJECTION_Q)]
     projection_eps: Annotated[float, number(gt=0, lt=1)]
 
 
@@ -136,6 +147,10 @@ class Schema(ScenarioSchema):
                  f"and p1 > 2 p3; here {det_min:.4g} and {a.p1 - 2 * a.p3:.4g})", a.p1)
         if self.sim.t_final < dt:
             fail("sim.t_final", f"must be >= drive.control_period = {dt:g} (at least one tick)", self.sim.t_final)
+        self._check_stiffness(dt)
+        if not self.ideal.omega_n * dt < 1:
+            fail("ideal.omega_n", f"must be < 1 / drive.control_period = {1 / dt:g} rad/s (the continuous-time "
+                 "law (5.107) sampled at the drive period is unstable beyond omega_n dt ~ 1)", self.ideal.omega_n)
         el = self.elbow
         if len(el.switch_times) != len(el.torques) - 1:
             fail("elbow.switch_times", f"must hold len(elbow.torques) - 1 = {len(el.torques) - 1} times",
@@ -148,6 +163,18 @@ class Schema(ScenarioSchema):
         for key, gain in (("identification.rho0", ident.rho0), ("identification.gamma", ident.gamma)):
             if not dt * gain < 2:
                 fail(key, f"must be < 2 / drive.control_period = {2 / dt:g} (stable explicit-Euler update)", gain)
+
+    def _check_stiffness(self, dt: float) -> None:
+        """The simulator's RK4 sub-step h must resolve the stiffest friction rate (f_v + f_c/v_s) / lambda_min(M)."""
+        a = self.arm
+        lam = min(_min_eigenvalue(a.p1 + 2 * a.p3 * c, a.p2 + a.p3 * c, a.p2) for c in (x / 50 - 1 for x in range(101)))
+        h = dt / self.sim.substeps
+        for i, (fv, fc) in enumerate(((a.fv1, a.fc1), (a.fv2, a.fc2))):
+            rate = (fv + fc / a.sign_smoothing) / lam
+            if not h * rate < RK4_LIMIT:
+                fail(f"arm.fv{i + 1}", f"with arm.fc{i + 1}, arm.sign_smoothing gives a friction rate {rate:.4g} 1/s "
+                     f"too stiff for the simulator's RK4 step drive.control_period / sim.substeps = {h:g} s "
+                     f"(needs rate h < {RK4_LIMIT})", fv)
 
     def _check_windows(self, dt: float) -> None:
         w = self.estimator.window
@@ -175,9 +202,9 @@ class Schema(ScenarioSchema):
                      f"({lo:g}, {hi:g}) ((5.90))", th)
             total += abs((th - 0.5 * (lo + hi)) / (0.5 * (hi - lo))) ** e.projection_q
         if total > 1 - e.projection_eps / 2:
-            fail("estimator.theta0", f"must satisfy sum |(theta0 - centre)/half-width|^q <= 1 - eps/2 = "
-                 f"{1 - e.projection_eps / 2:g} ((5.91), estimator.projection_q, projection_eps); sum is {total:.4g}",
-                 e.theta0)
+            fail("estimator.theta0", "must lie in the set the projection keeps, sum |(theta0 - centre)/half-width|^q "
+                 f"<= 1 - eps/2 = {1 - e.projection_eps / 2:g} ((5.91) with the box estimator.lower, estimator.upper "
+                 f"and estimator.projection_q, estimator.projection_eps); the sum is {total:.4g}", e.theta0)
 
     def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
         runs = 5 if self.sim.compare_no_adaptation else 2  # adaptive, ideal (+ frozen, fast, documented Γ₁)
