@@ -70,9 +70,9 @@ def test_design_lugre_reports_the_printed_p(capsys):
 @pytest.mark.parametrize(
     ("scenario", "override", "pattern"),
     [
-        ("lugre-link", "design.c=[-1.0, 2.0]", r"\(4.39\) violated: M - h cᵀ must be Hurwitz"),
-        ("example-4-2", "design.P_z=[[-1.0, 0.0], [0.0, 1.0]]", r"A4.5 violated: P_z must be positive definite"),
-        ("example-4-2", "design.theta_sign=[0.0, 1.0]", r"A4.6 .* violated: sgn\(θ\) must be \+1 or -1"),
+        ("lugre-link", "design.c=[-1.0, 2.0]", r"design\.c\[0\] must be > 0 \(\(4.39\): M - h cᵀ must be Hurwitz"),
+        ("example-4-2", "design.P_z=[[-1.0, 0.0], [0.0, 1.0]]", r"design\.P_z must be positive definite \(A4.5"),
+        ("example-4-2", "design.theta_sign=[0.0, 1.0]", r"design\.theta_sign\[0\] must be 1 or -1 .*A4.6"),
     ],
 )
 def test_bad_configuration_exits_2_with_the_condition(capsys, scenario, override, pattern):

@@ -53,6 +53,10 @@ def test_plant_regression_is_exact_and_noise_as_configured() -> None:
 
 
 def test_unknown_case_is_reported() -> None:
-    cfg = load_scenario_config("example-5-1", overrides=["case=7"])
+    # refused at load by the schema, before anything runs
+    with pytest.raises(ConfigError, match=r"case must be one of the parameter sets in cases: \[1, 2, 3, 4, 5\], got 7"):
+        load_scenario_config("example-5-1", overrides=["case=7"])
+    cfg = load_scenario_config("example-5-1")
+    cfg["case"] = 7  # a mapping that bypassed the loader: the scenario still refuses it
     with pytest.raises(ConfigError, match=r"case 7 is not in Table 5.1; known sets: \[1, 2, 3, 4, 5\]"):
         run_case(cfg)
