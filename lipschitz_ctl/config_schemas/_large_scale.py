@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from .base import Buffer, Section, fail, samples
+from .base import Buffer, ScenarioSchema, Section, fail, samples
 from .fields import Invalid, flag, integer, list_of, number, vector
 
 #: Example 3.1 and its variant: two subsystems of orders 2 and 3, one input and one output each.
@@ -65,6 +65,22 @@ class Sim(Section):
     t_final: Positive
     dt: Positive
     record_every: Annotated[int, integer(ge=1)] = 1
+
+
+class Example31Schema(ScenarioSchema):
+    """Sections common to the Example 3.1 files (``large-scale-are``, ``large-scale-lmi``)."""
+
+    plant: Plant
+    certificate: Certificate | None = None
+    sim: Sim
+
+    short_run = ("sim.t_final=0.02",)
+
+    def check(self) -> None:
+        check_sim(self.sim)
+
+    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
+        return [sim_buffer(self.sim, t_final, t_key, runs=2)]  # two closed loops (e.g. designed and open loop)
 
 
 def check_tunings(tunings: list[Tuning], key: str) -> None:

@@ -26,23 +26,23 @@ class Model(Section):
     phi_gain: Annotated[float, number(ge=0)]
 
 
-class Observer(Section):
+class Procedure(Section):
+    """What the observer (2.48)-(2.51) and controller (2.56)-(2.58) procedures of Sec. 2.5 share."""
+
     poles: Annotated[list[float], vector(size=N, lt=0)]
+    T: Transform
+    gamma_prime: Positive
+    eta: Positive
+    solution: Solution = "antistabilizing"
+
+
+class Observer(Procedure):
     L1: Annotated[list[list[float]] | None, optional(matrix(rows=N))] = None
-    T: Transform
-    gamma_prime: Positive
     eps: Positive
-    eta: Positive
-    solution: Solution = "antistabilizing"
 
 
-class Controller(Section):
-    poles: Annotated[list[float], vector(size=N, lt=0)]
+class Controller(Procedure):
     K1: Annotated[list[list[float]] | None, optional(matrix(cols=N))] = None
-    T: Transform
-    gamma_prime: Positive
-    eta: Positive
-    solution: Solution = "antistabilizing"
 
 
 class LipschitzCheck(Section):

@@ -349,7 +349,7 @@ def simulate_large_scale_are(cfg: Mapping[str, Any], out: Path | None) -> Scenar
         _subsystem_figure(tr, plant, 1, out / "figure_3_4.png",
                           title="Figure 3.4: Example 3.1, subsystem 2 (3.78), ARE route, observer gain 10 L2"),
     ]
-    metrics = {
+    metrics: dict[str, Any] = {
         "design": res,
         "closed_loop": trace_metrics(tr),
         "open_loop": trace_metrics(tr_ol),
