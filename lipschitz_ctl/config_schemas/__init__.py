@@ -86,10 +86,10 @@ def check_run_length(scenario: str, cfg: Mapping[str, Any], seconds: float, *, k
     schema = schema_for(scenario)
     try:
         model = schema.model_validate(cfg, context={"budget": memory_budget()})
-        check_budget(model.buffers(float(seconds), key), memory_budget())
+        check_budget(model.buffers(float(seconds), key, ros=True), memory_budget())
     except PydanticValidationError as exc:
         raise ConfigError(format_errors(f"{scenario} configuration", exc)) from None
     except PydanticCustomError as exc:
         ctx = exc.context or {}
-        raise ConfigError(f"{scenario} run: {ctx.get('key', key)} {ctx.get('expected', exc.message())}, "
-                          f"got {ctx.get('got', seconds)}") from None
+        got = f", got {ctx['got']}" if "got" in ctx else ""
+        raise ConfigError(f"{scenario} run: {ctx.get('key', key)} {ctx.get('expected', exc.message())}{got}") from None

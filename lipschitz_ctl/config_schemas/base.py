@@ -153,11 +153,12 @@ def check_budget(buffers: Iterable[Buffer], budget: int) -> None:
     worst = max(bufs, key=lambda b: b.bytes)
     key, value = worst.settings[0]
     others = "".join(f", {k} = {v:g}" if isinstance(v, float) else f", {k} = {v!r}" for k, v in worst.settings[1:])
+    decimate = next((k for k, _ in worst.settings if k.endswith("record_every")), None)
     fail(
         key,
         f"= {value:g}{others} makes the run keep {worst.samples:.3g} samples ({worst.what}): "
         f"{human_bytes(total)}, over the memory budget of {human_bytes(budget)} (${MEMORY_BUDGET_ENV}); "
-        "shorten the horizon or record less often",
+        f"shorten {key}" + (f" or raise {decimate}" if decimate else ""),
     )
 
 
@@ -166,7 +167,7 @@ class ScenarioSchema(Section):
 
     Subclasses declare the sections as fields and may override
     :meth:`check` (cross-field constraints) and :meth:`buffers` (what a run
-    of ``t_final`` seconds keeps in memory).
+    of ``t_final`` seconds keeps in memory, offline or over ROS).
 
     ``short_run`` lists ``dotted.key=value`` overrides that turn the scenario
     into a quick run (a few periods, the cheapest design sweep) for the
@@ -178,8 +179,13 @@ class ScenarioSchema(Section):
     def check(self) -> None:
         """Cross-field constraints; call :func:`fail` on the first violation."""
 
-    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
-        """Recorded arrays of one run of ``t_final`` s (``None``: the configured horizon), named by ``t_key``."""
+    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final", *, ros: bool = False
+                ) -> list[Buffer]:
+        """Recorded arrays of one run of ``t_final`` s (``None``: the configured horizon), named by ``t_key``.
+
+        ``ros=True``: the in-process ROS run (``lipschitz-ctl run --seconds``), which rebuilds the
+        offline traces of the runs it makes for its metrics and figures.
+        """
         return []
 
     @model_validator(mode="after")

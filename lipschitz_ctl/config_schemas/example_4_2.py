@@ -43,7 +43,8 @@ class Schema(ScenarioSchema):
         if s.t_final < s.dt:
             fail("sim.t_final", f"must be >= sim.dt = {s.dt:g} (at least one step)", s.t_final)
 
-    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
+    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final", *, ros: bool = False
+                ) -> list[Buffer]:
         s = self.sim
         tf = s.t_final if t_final is None else t_final
         return [trace_buffer(t_key, tf, "sim.dt", s.dt, s.record_every, BYTES_PER_SAMPLE,

@@ -97,7 +97,8 @@ class Schema(ScenarioSchema):
                 fail(f"cases[{set_number}].theta2", f"must lie in ({low:.4g}, 1): the filter loop z_f = H[z] with "
                      "z = θ1 u_f + θ2 z_f is unstable otherwise (plant.filter_pole, sim.dt)", case.theta2)
 
-    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
+    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final", *, ros: bool = False
+                ) -> list[Buffer]:
         # The recorded plant (t, u, noise, z, phi, θ*: 8 floats), per estimator θ*, θ̂ (sum of orders + 1
         # coefficients), error, reset jump and flag, and the metrics' differences and masks (measured: 340 B
         # per sample with the shipped orders).

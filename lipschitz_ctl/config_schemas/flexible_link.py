@@ -109,11 +109,14 @@ class Schema(ScenarioSchema):
         if s.t_final < s.dt:
             fail("sim.t_final", f"must be >= sim.dt = {s.dt:g} (at least one period)", s.t_final)
 
-    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
-        # Per run and sample: x, x_hat (n each), u (m) and t, float64; two runs (u = 0 and u = -K x_hat);
-        # the metrics' norms and differences add ~2n + 8 floats (measured: 245 B per sample in all).
+    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final", *, ros: bool = False
+                ) -> list[Buffer]:
+        # Per run and sample: x, x_hat (n each), u (m) and t, float64; offline two runs (u = 0 and
+        # u = -K x_hat), over ROS one; the metrics' norms and differences add ~2n + 8 floats (measured:
+        # 245 B per sample for the two offline runs).
         tf = self.sim.t_final if t_final is None else t_final
         n_u = len(self.model.B[0])
-        per_sample = 8 * (2 * (2 * N + n_u + 1) + 4 * N + 8)
+        runs = 1 if ros else 2
+        per_sample = 8 * (runs * (2 * N + n_u + 1) + 4 * N + 8)
         return [Buffer(((t_key, tf), ("sim.dt", self.sim.dt)), samples(tf, self.sim.dt), per_sample,
-                       "x, x_hat, u per period, two runs")]
+                       f"x, x_hat, u per period, {runs} run{'s' if runs > 1 else ''}")]

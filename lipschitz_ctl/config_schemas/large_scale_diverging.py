@@ -78,5 +78,6 @@ class Schema(ScenarioSchema):
                          poles)
         check_sim(self.sim)
 
-    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
+    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final", *, ros: bool = False
+                ) -> list[Buffer]:
         return [sim_buffer(self.sim, t_final, t_key, runs=2)]  # LMI design and open loop

@@ -81,7 +81,8 @@ class Schema(ScenarioSchema):
                 fail("sim.transient", f"must be < {key} - sim.record_every sim.dt = {horizon - step:g} s "
                      "(the metrics after the transient need samples)", s.transient)
 
-    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
+    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final", *, ros: bool = False
+                ) -> list[Buffer]:
         s = self.sim
         tf = s.t_final if t_final is None else t_final
         runs = 2 if s.baseline_without_adaptation else 1

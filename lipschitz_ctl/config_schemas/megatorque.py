@@ -206,8 +206,10 @@ class Schema(ScenarioSchema):
                  f"<= 1 - eps/2 = {1 - e.projection_eps / 2:g} ((5.91) with the box estimator.lower, estimator.upper "
                  f"and estimator.projection_q, estimator.projection_eps); the sum is {total:.4g}", e.theta0)
 
-    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final") -> list[Buffer]:
-        runs = 5 if self.sim.compare_no_adaptation else 2  # adaptive, ideal (+ frozen, fast, documented Γ₁)
+    def buffers(self, t_final: float | None = None, t_key: str = "sim.t_final", *, ros: bool = False
+                ) -> list[Buffer]:
+        # adaptive and ideal (offline also Γ₁ = 0, fast and documented Γ₁ when compare_no_adaptation)
+        runs = 5 if self.sim.compare_no_adaptation and not ros else 2
         tf = self.sim.t_final if t_final is None else t_final
         dt = self.drive.control_period
         return [Buffer(((t_key, tf), ("drive.control_period", dt)), samples(tf, dt), runs * BYTES_PER_TICK_AND_RUN,
