@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import get
-from ..errors import ConfigError
+from ..errors import ConfigError, NumericalError
 from ..estimation.tv_identification import ModifiedGradient, ModifiedLeastSquares
 from ..models.example_5_1 import Example51Case, simulate_example_5_1
 from . import plotting
@@ -69,6 +69,11 @@ def run_case(cfg: Mapping[str, Any]) -> dict[str, Any]:
         ``data`` (the plant record), ``ls`` and ``gradient`` (outputs of
         :meth:`~lipschitz_ctl.estimation.tv_identification.ModifiedLeastSquares.run`),
         ``case`` and the estimators (for their reset counters).
+
+    Raises
+    ------
+    NumericalError
+        If an estimate diverges (too large a gain for the step), instead of reporting inf/NaN errors.
     """
     case = _case(cfg)
     plant = get(cfg, "plant")
@@ -83,7 +88,7 @@ def run_case(cfg: Mapping[str, Any]) -> dict[str, Any]:
         rng=np.random.default_rng(int(sim["seed"])),
     )
     ls, gr = estimators(cfg)
-    return {
+    out: dict[str, Any] = {
         "case": case,
         "data": data,
         "ls": ls.run(data["t"], data["z"], data["phi"]),
@@ -91,6 +96,15 @@ def run_case(cfg: Mapping[str, Any]) -> dict[str, Any]:
         "ls_estimator": ls,
         "gradient_estimator": gr,
     }
+    for key, what in (("ls", "modified least squares (5.50)-(5.53)"), ("gradient", "modified gradient (5.69)")):
+        bad = np.flatnonzero(~np.all(np.isfinite(out[key]["theta_star"]), axis=1))
+        if bad.size:
+            raise NumericalError(
+                f"the {what} estimate diverged (not finite from t = {data['t'][bad[0]]:.4g} s): the explicit "
+                f"update is unstable at sim.dt = {float(sim['dt']):g} with estimator.gamma = "
+                f"{float(get(cfg, 'estimator.gamma')):g}, estimator.rho0 = {float(get(cfg, 'estimator.rho0')):g}"
+            )
+    return out
 
 
 def _rms(x: FloatArray) -> list[float]:
