@@ -14,8 +14,9 @@ negative, NaN and two huge values. Accepted outcomes only:
     the user's change, as ``naming_changes`` does here).
 
 Anything else — a traceback-type exception, a ``ValidationError`` raised by
-the numerics for a value the schema let through, a multi-line message —
-fails the test and is listed.
+the numerics for a value the schema let through, a multi-line message, a run
+that returns non-finite numbers without saying that it diverged — fails the
+test and is listed.
 """
 
 from __future__ import annotations
@@ -111,6 +112,26 @@ def _short_run(name: str, key: str) -> list[str]:
     return out
 
 
+def non_finite(value: Any, where: str = "") -> list[str]:
+    """Paths of the NaN/Inf floats in a nested result."""
+    if isinstance(value, dict):
+        return [p for k, v in value.items() for p in non_finite(v, f"{where}.{k}")]
+    if isinstance(value, (list, tuple)):
+        return [p for i, v in enumerate(value) for p in non_finite(v, f"{where}[{i}]")]
+    if isinstance(value, float) and not math.isfinite(value):
+        return [where]
+    return []
+
+
+def reports_divergence(value: Any) -> bool:
+    """Whether a result says a run diverged (``"diverged": True`` somewhere)."""
+    if isinstance(value, dict):
+        return value.get("diverged") is True or any(reports_divergence(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return any(reports_divergence(v) for v in value)
+    return False
+
+
 def run_case(name: str, key: str, path: Path, value: Any) -> tuple[str, str | None]:
     """Outcome of one fuzz case: ``(kind, problem)``; ``problem`` is None when the outcome is acceptable."""
     scenario = all_scenarios()[name]
@@ -131,9 +152,10 @@ def run_case(name: str, key: str, path: Path, value: Any) -> tuple[str, str | No
     try:
         with naming_changes([change]):
             if scenario.simulate is not None:
-                scenario.simulate(valid, None)  # designs first
-            elif scenario.design is not None:
-                scenario.design(valid)
+                result: Any = scenario.simulate(valid, None).metrics  # designs first
+            else:
+                assert scenario.design is not None
+                result = scenario.design(valid)
     except (AssumptionError, NumericalError) as exc:
         msg = str(exc)
         if "\n" in msg or not names_key(msg, key):
@@ -143,6 +165,9 @@ def run_case(name: str, key: str, path: Path, value: Any) -> tuple[str, str | No
         return "leak", f"{change}: passed the schema, then {type(exc).__name__}: {exc}"
     except Exception as exc:
         return "crash", f"{change}: passed the schema, then {type(exc).__name__}: {exc}"
+    bad = non_finite(result)
+    if bad and not reports_divergence(result):
+        return "ran", f"{change}: ran but returned non-finite {bad[:3]} without reporting a divergence"
     return "ran", None
 
 
