@@ -7,6 +7,7 @@ make one ``step()`` call per message.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -61,6 +62,26 @@ def non_negative_int(v: Any) -> str | None:
     return None
 
 
+def in_range(lo: float, hi: float, *, lo_open: bool = False, integer: bool = False,
+             also: float | None = None) -> Validator:
+    """A validator for a finite number (an integer with ``integer``) in [lo, hi] (``(lo, hi]`` with
+    ``lo_open``), or exactly ``also`` (e.g. 0 meaning "off")."""
+    left = "(" if lo_open else "["
+    kind = "an integer" if integer else "a finite number"
+    extra = f" or {also:g}" if also is not None else ""
+
+    def check(v: Any) -> str | None:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
+            return f"must be {kind} in {left}{lo:g}, {hi:g}]{extra}, got {v!r}"
+        if also is not None and v == also:
+            return None
+        if not (math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi):
+            return f"must be {kind} in {left}{lo:g}, {hi:g}]{extra}, got {v!r}"
+        return None
+
+    return check
+
+
 def string_list(v: Any) -> str | None:
     if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) and x for x in v):
         return f"must be a list of non-empty strings, got {v!r}"
@@ -76,6 +97,15 @@ def limit_list(v: Any) -> str | None:
     return None
 
 
+def _reason(spec: ParamSpec, v: Any) -> str | None:
+    """Why ``v`` is not a valid value of ``spec`` (its type, then its validator), or None."""
+    if isinstance(spec.default, bool) and not isinstance(v, bool):
+        return f"must be true or false, got {v!r}"
+    if isinstance(spec.default, str) and not isinstance(v, str):
+        return f"must be a string, got {v!r}"
+    return spec.validate(v) if spec.validate is not None else None
+
+
 def declare_validated(node: Any, specs: Sequence[ParamSpec]) -> dict[str, Any]:
     """Declare ``specs`` on ``node``, validate the initial values, and validate every later set.
 
@@ -88,26 +118,33 @@ def declare_validated(node: Any, specs: Sequence[ParamSpec]) -> dict[str, Any]:
         If an initial value (default, ``--params-file`` or override) is invalid.
     """
     from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+    from rclpy.exceptions import ParameterException
 
     by_name = {s.name: s for s in specs}
     values: dict[str, Any] = {}
     for s in specs:
-        desc = ParameterDescriptor(description=s.description, read_only=s.read_only,
-                                   dynamic_typing=s.dynamic_typing)
-        p = node.declare_parameter(s.name, s.default, desc)
+        # numbers are dynamically typed: `-p hold:=0` (an int) is a valid double here, and a wrong type
+        # gets our one-line reason instead of rclpy's InvalidParameterTypeException
+        dynamic = s.dynamic_typing or (isinstance(s.default, (int, float)) and not isinstance(s.default, bool))
+        desc = ParameterDescriptor(description=s.description, read_only=s.read_only, dynamic_typing=dynamic)
+        try:
+            p = node.declare_parameter(s.name, s.default, desc)
+        except ParameterException as exc:
+            raise ConfigError(f"node {node.get_name()}: parameter {s.name}: {exc}".replace("\n", " ")) from exc
         v = p.value
-        if s.validate is not None:
-            reason = s.validate(v)
-            if reason:
-                raise ConfigError(f"node {node.get_name()}: parameter {s.name} {reason}")
+        reason = _reason(s, v)
+        if reason:
+            raise ConfigError(f"node {node.get_name()}: parameter {s.name} {reason}")
+        if isinstance(s.default, float) and isinstance(v, int) and not isinstance(v, bool):
+            v = float(v)
         values[s.name] = v
 
     def on_set(params: Sequence[Any]) -> Any:
         for p in params:
             s = by_name.get(p.name)
-            if s is None or s.validate is None:
+            if s is None:
                 continue
-            reason = s.validate(p.value)
+            reason = _reason(s, p.value)
             if reason:
                 return SetParametersResult(successful=False, reason=f"{p.name} {reason}")
         return SetParametersResult(successful=True)

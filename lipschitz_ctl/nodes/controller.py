@@ -27,14 +27,14 @@ from msg_utils.topics import ESTIMATE, JOINT_COMMANDS, OBSERVER_STATE
 
 from ..errors import ConfigError, ValidationError
 from .adapters import ARM_ESTIMATE_LABELS, ControlInputs, controller_law, make_control_law, make_observer, wiring
-from .common import ParamSpec, limit_list, positive_int
+from .common import ParamSpec, in_range, limit_list
 from .sample_consumer import SampleConsumer
 
 CONTROLLER_PARAMS = (
     ParamSpec("law", "", "control law: '' = scenario default; megatorque: adaptive (5.79) | ideal (5.107)",
               read_only=True),
     ParamSpec("max_pending", 50, "samples waiting for their other inputs before the oldest is dropped",
-              positive_int),
+              in_range(1, 10_000, integer=True)),
     ParamSpec("effort_limits", [], "saturate published efforts at these [N m] ([] = the scenario's drive limits)",
               limit_list, read_only=True, dynamic_typing=True),
 )

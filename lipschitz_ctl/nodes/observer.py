@@ -18,15 +18,16 @@ from msg_utils.topics import OBSERVER_STATE
 from ..errors import ValidationError
 from ..runtime.ring import RingTable
 from .adapters import make_observer
-from .common import ParamSpec, positive_int, positive_number
+from .common import ParamSpec, in_range
 from .sample_consumer import SampleConsumer
 
 OBSERVER_PARAMS = (
     ParamSpec("velocity_bandwidth", 60.0, "arm: corrector bandwidth of the velocity observer [rad/s]",
-              positive_number, read_only=True),
+              in_range(0.0, 10_000.0, lo_open=True), read_only=True),
     ParamSpec("use_model", True, "arm: predict with the arm model (else constant velocity)", read_only=True),
     ParamSpec("max_gap_periods", 50, "across a longer gap between samples the observer re-anchors on the "
-              "measurement instead of integrating (counted as a reset)", positive_int, read_only=True),
+              "measurement instead of integrating (counted as a reset)",
+                        in_range(1, 1_000_000, integer=True), read_only=True),
 )
 
 

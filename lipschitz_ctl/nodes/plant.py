@@ -63,10 +63,7 @@ from ..runtime.ring import LatencyHistogram, RingTable
 from .adapters import make_driver
 from .common import (
     ParamSpec,
-    non_negative_int,
-    non_negative_number,
-    positive_int,
-    positive_number,
+    in_range,
     string_list,
 )
 from .readiness import Report, unmatched
@@ -74,41 +71,44 @@ from .readiness import parse as parse_matches
 from .suite_node import SuiteNode, steady_now
 
 PLANT_PARAMS = (
-    ParamSpec("rate_hz", 0.0, "tick rate [Hz] (0 = 1/scenario period)", non_negative_number, read_only=True),
+    ParamSpec("rate_hz", 0.0, "tick rate [Hz] (0 = 1/scenario period)",
+              in_range(1.0, 10_000.0, also=0.0), read_only=True),
     ParamSpec("command_hold_s", 0.02, "hold the last effort this long without a valid command [s]",
-              non_negative_number),
+              in_range(0.0, 10.0)),
     ParamSpec("command_ramp_s", 0.05, "then ramp it linearly to zero over this [s] (the hold's end is a trip)",
-              non_negative_number),
+              in_range(0.0, 60.0)),
     ParamSpec("restart_ramp_s", 0.1, "after a trip, slew returning commands: full effort in this [s]",
-              non_negative_number),
+              in_range(0.0, 60.0)),
     ParamSpec("command_max_age_s", 0.02, "accept a late command for a sample at most this old [s]",
-              non_negative_number),
+              in_range(0.0, 10.0)),
     ParamSpec("lockstep_timeout_s", 0.5, "lockstep: wall time to wait for a command before advancing",
-              positive_number),
+              in_range(0.0, 3600.0, lo_open=True)),
     ParamSpec("duration_s", 0.0, "stop after this much run time [s] (0 = run until shut down)",
-              non_negative_number, read_only=True),
+              in_range(0.0, 1e7), read_only=True),
     ParamSpec("publish_truth", True, "publish /plant/ground_truth (simulation only)"),
     ParamSpec("start_subscribers", 0, "wait for this many matched /joint_states subscribers before starting",
-              non_negative_int, read_only=True),
+              in_range(0, 1000, integer=True), read_only=True),
     ParamSpec("start_nodes", [], "wait until these nodes are in the graph with all their inputs published",
               string_list, read_only=True, dynamic_typing=True),
     ParamSpec("start_delay_s", 0.0, "after the graph is complete, wait this long for the last matches [s]",
-              non_negative_number, read_only=True),
-    ParamSpec("startup_timeout_s", 10.0, "start anyway after this wall time [s]", positive_number, read_only=True),
+              in_range(0.0, 3600.0), read_only=True),
+    ParamSpec("startup_timeout_s", 10.0, "start anyway after this wall time [s]",
+              in_range(0.0, 86_400.0, lo_open=True), read_only=True),
     ParamSpec("shutdown_when_done", False, "end the process (exit 0) after duration_s",
               read_only=True),
     ParamSpec("autostart", True, "start ticking by itself (the harness starts it explicitly)", read_only=True),
     ParamSpec("velocity_trip_rev_s", 0.0, "arm: drive velocity trip [rev/s] (0 = rated drive.max_speed_rev_s)",
-              non_negative_number, read_only=True),
+              in_range(0.0, 100.0), read_only=True),
     ParamSpec("reset_drive", False, "set true to reset a latched drive fault (velocity trip)"),
-    ParamSpec("command_publishers", 1, "publishers expected on /joint_commands; more is an ERROR", positive_int),
+    ParamSpec("command_publishers", 1, "publishers expected on /joint_commands; more is an ERROR",
+              in_range(1, 100, integer=True)),
     ParamSpec("refuse_multiple_publishers", True, "refuse every command while /joint_commands has more "
               "publishers than command_publishers"),
     ParamSpec("overspeed_guard", 0.95, "cut effort that drives a joint further above this fraction of its "
               "velocity trip (0 = off): a recovering controller's overshoot coasts instead of tripping",
-              non_negative_number),
+              in_range(0.0, 1.0)),
     ParamSpec("graph_check_period_s", 0.1, "period of the command-publisher check [s] (steady clock)",
-              positive_number, read_only=True),
+              in_range(0.0, 60.0, lo_open=True), read_only=True),
 )
 
 #: How the effort of a period was chosen (the kinds of CommandPolicy.effort()).
@@ -493,7 +493,7 @@ class PlantNode(SuiteNode):
             self.get_logger().info(f"{n} publisher(s) on {JOINT_COMMANDS} again: commands accepted")
         refuse = multiple and bool(self.p["refuse_multiple_publishers"])
         if refuse and not self.policy.refusing:
-            self.policy.cut()  # no hold: the last command accepted may already be the intruder's
+            self.policy.cut()  # no hold, and the pending command is dropped: it may already be the intruder's
         self.multiple_publishers = multiple
         self.policy.refusing = refuse
 
@@ -507,6 +507,7 @@ class PlantNode(SuiteNode):
         return out
 
     def _apply(self) -> np.ndarray:
+        self._check_publishers()  # once more at the tick: a command accepted in the discovery race is dropped
         effort, kind = self.policy.effort()
         effort = self._guarded(effort)
         if self.keep_log:

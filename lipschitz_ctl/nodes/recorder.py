@@ -30,7 +30,7 @@ from msg_utils.bags import BagWriter
 from msg_utils.qos import RECORDER_DEPTH, topic_qos
 from msg_utils.topics import TOPIC_TYPES, message_class
 
-from .common import ParamSpec, declare_validated, one_of, positive_int
+from .common import ParamSpec, declare_validated, in_range, one_of
 from .readiness import MatchReporter
 
 #: Longest chunk_flush_s accepted [s] (a longer one would make a killed recorder lose minutes).
@@ -52,7 +52,7 @@ RECORDER_PARAMS = (
     ParamSpec("chunk_flush_s", 0.1, "close and flush the open MCAP chunk once it is this old [s, wall time]",
               flush_age, read_only=True),
     ParamSpec("chunk_bytes", 256 * 1024, "close and flush the open MCAP chunk once it holds this many bytes",
-              positive_int, read_only=True),
+              in_range(1024, 1 << 30, integer=True), read_only=True),
 )
 
 

@@ -26,10 +26,8 @@ from .common import (
     Health,
     ParamSpec,
     declare_validated,
-    non_negative_number,
+    in_range,
     one_of,
-    positive_int,
-    positive_number,
 )
 from .readiness import MatchReporter
 
@@ -38,13 +36,14 @@ COMMON_PARAMS = (
     ParamSpec("config_file", "", "scenario YAML ('' = config/<scenario>.yaml)", read_only=True),
     ParamSpec("mode", "realtime", "realtime (wall clock) or lockstep (plant owns /clock)",
               one_of("realtime", "lockstep"), read_only=True),
-    ParamSpec("diagnostics_period_s", 1.0, "period of /diagnostics [s] (steady clock)", positive_number),
-    ParamSpec("qos_depth", 20, "history depth of per-tick topics", positive_int, read_only=True),
-    ParamSpec("stale_after_s", 0.1, "real time: drop input older than this [s] (0 = never)", non_negative_number),
+    ParamSpec("diagnostics_period_s", 1.0, "period of /diagnostics [s] (steady clock)",
+              in_range(0.0, 3600.0, lo_open=True)),
+    ParamSpec("qos_depth", 20, "history depth of per-tick topics", in_range(1, 10_000, integer=True), read_only=True),
+    ParamSpec("stale_after_s", 0.1, "real time: drop input older than this [s] (0 = never)", in_range(0.0, 60.0)),
     ParamSpec("future_tolerance_s", 0.05, "drop input stamped further ahead of the node clock than this [s]",
-              positive_number, read_only=True),
+              in_range(0.0, 60.0, lo_open=True), read_only=True),
     ParamSpec("input_timeout_s", 0.5, "health is STALE after this long without input [s] (steady clock)",
-              positive_number),
+              in_range(0.0, 3600.0, lo_open=True)),
 )
 
 
