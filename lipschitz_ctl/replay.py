@@ -299,6 +299,16 @@ def _truth_errors(
 
 
 # ---------------------------------------------------------------------------- publish
+def _player_qos(topic: str) -> Any:
+    """The bag player's QoS: reliable, keep all (latched topics stay latched)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from msg_utils.qos import LATCHED_TOPICS
+
+    durability = DurabilityPolicy.TRANSIENT_LOCAL if topic in LATCHED_TOPICS else DurabilityPolicy.VOLATILE
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+
+
 def publish_bag(
     bag: Path | str, *, rate: float = 1.0, recover: bool = False, domain_id: int | None = None,
     wait_subscribers: int = 0, match_timeout_s: float = 10.0,
@@ -314,7 +324,6 @@ def publish_bag(
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock as ClockMsg
 
-    from msg_utils.qos import topic_qos
     from msg_utils.topics import message_class
 
     from .harness.ros_env import ros_context
@@ -328,9 +337,12 @@ def publish_bag(
     with ros_context(domain_id) as ctx:
         node = Node("bag_player", context=ctx)
         try:
-            pubs = {t: node.create_publisher(message_class(TOPIC_TYPES[t]), t, topic_qos(t, "lockstep"))
+            # Reliable + keep-all: a subscriber that falls behind makes publish() wait (flow control)
+            # instead of the writer's keep-last history overwriting what it has not acknowledged yet
+            # (with keep-last 20, a loaded machine lost 32 of 500 joint states to a reliable subscriber).
+            pubs = {t: node.create_publisher(message_class(TOPIC_TYPES[t]), t, _player_qos(t))
                     for t in {m.topic for m in msgs}}
-            clock = node.create_publisher(ClockMsg, CLOCK, topic_qos(CLOCK, "lockstep"))
+            clock = node.create_publisher(ClockMsg, CLOCK, _player_qos(CLOCK))
             deadline = time.monotonic() + match_timeout_s
             while wait_subscribers and time.monotonic() < deadline and any(
                 p.get_subscription_count() < wait_subscribers for p in (*pubs.values(), clock)
