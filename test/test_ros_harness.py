@@ -275,14 +275,14 @@ def test_parameters_are_validated_with_reasons(ros_context):
     from lipschitz_ctl.nodes.plant import PlantNode
 
     cfg = mt_cfg()
-    with pytest.raises(ConfigError, match=r"parameter command_hold_s must be a finite number >= 0, got -1\.0"):
+    with pytest.raises(ConfigError, match=r"parameter command_hold_s must be a finite number in \[0, 10\], got -1\."):
         PlantNode(context=ros_context, cfg=cfg, parameter_overrides=[Parameter("command_hold_s", value=-1.0)])
     with pytest.raises(ConfigError, match="parameter start_nodes must be a list of non-empty strings"):
         PlantNode(context=ros_context, cfg=cfg, parameter_overrides=[Parameter("start_nodes", value=[1, 2])])
     node = PlantNode(context=ros_context, cfg=cfg, parameter_overrides=[Parameter("autostart", value=False)])
     try:
         res = node.set_parameters([Parameter("lockstep_timeout_s", value=-1.0)])[0]
-        assert not res.successful and "lockstep_timeout_s must be a finite number > 0" in res.reason
+        assert not res.successful and "lockstep_timeout_s must be a finite number in (0, 3600]" in res.reason
         assert node.get_parameter("lockstep_timeout_s").value == 0.5
     finally:
         node.destroy_node()

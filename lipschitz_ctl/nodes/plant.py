@@ -568,11 +568,11 @@ class PlantNode(SuiteNode):
         # up with the clock the other nodes stamp and evaluate their references with.
         behind = int((now - self._t0_wall) / self.period + 0.5) - (self.k + 1)
         if behind > 0 and not self._done():
-            self.skipped_periods += behind
             for _ in range(behind):
                 effort, _kind = self.policy.effort()
                 self.driver.write(self._guarded(effort))
                 self.k += 1
+                self.skipped_periods += 1
                 if self._done():
                     break
         if self._done():
