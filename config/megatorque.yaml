@@ -31,6 +31,10 @@ sim:
 trajectory:
   amplitude: 0.5              # thesis: q_d1 = 0.5 sin(pi t)
   omega: 3.141592653589793
+  # (decision, not in the thesis) the laws saturate the position error here: a loop recovering from a
+  # large error approaches the reference at |e_dot| <= Gamma * 0.1 = 5 rad/s instead of bang-bang with
+  # 240 N m (measured: overshoot to 17 rad/s and an elbow velocity trip). Inactive in the run: peak |e| 0.017.
+  error_limit: 0.1
 elbow:
   torques: [4.0, 3.0]         # thesis, N m
   switch_times: [16.0]        # thesis, s

@@ -146,7 +146,8 @@ def test_robust_term_5_97_is_continuous_at_eps0() -> None:
 
 
 def test_ideal_controller_gives_the_error_dynamics_5_108(rng: np.random.Generator) -> None:
-    # Without friction the closed loop must satisfy e'' + 2 xi wn e' + wn^2 e = delta / I exactly (5.108).
+    # Without friction the closed loop must satisfy e'' + 2 xi wn e' + wn^2 e = delta / I exactly (5.108)
+    # (with e saturated at trajectory.error_limit: the random states reach |e| = 1.5 rad).
     p = MegatorqueParams(fv1=0.0, fc1=0.0, fv2=0.0, fc2=0.0)
     ctl = IdealBaseController.from_config(CFG)
     ctl.params = p
@@ -160,7 +161,8 @@ def test_ideal_controller_gives_the_error_dynamics_5_108(rng: np.random.Generato
         qd, qd_dot, qd_dd = traj(t)
         e, e_dot, e_dd = x[0] - qd, x[2] - qd_dot, qdd1 - qd_dd
         delta = -e_dot / (abs(e_dot) + 0.05) * ctl.mu(x[2], x[3])
-        lhs = e_dd + 2 * 1.0 * 35.0 * e_dot + 35.0**2 * e
+        es = min(max(e, -traj.error_limit), traj.error_limit)
+        lhs = e_dd + 2 * 1.0 * 35.0 * e_dot + 35.0**2 * es
         assert lhs == pytest.approx(delta / float(base_link_inertia(p, x[1])), rel=1e-8, abs=1e-8)
 
 
@@ -429,3 +431,20 @@ def test_velocity_observer_run_rejects_bad_input() -> None:
     assert obs.run(t, q, tau, [0, 1, 1]).shape == (3, 4)  # the first sample's count is not used
     with pytest.raises(ValidationError, match=r"non-decreasing, got t\[0\]"):
         obs.run(t, q, tau, [1, 1, 1])  # earlier than the last sample already fused
+
+
+def test_saturated_error_recovers_a_large_offset_gently() -> None:
+    # The arm starts 1.5 rad off the reference (a restarted controller, a watchdog trip). With the error
+    # saturated at 0.1 rad the base approaches at |qd1| <= Gamma * 0.1 = 5 rad/s (+ the reference's 1.6)
+    # and tracks as before; without it, bang-bang at 240 N m overshoots to ~11 rad/s.
+    from lipschitz_ctl.scenarios.megatorque import run_closed_loop
+
+    peaks = {}
+    for limit in (0.1, math.inf):
+        cfg = load_scenario_config("megatorque", overrides=["sim.t_final=6.0"])
+        cfg["sim"]["x0"] = [1.5, 0.0, 0.0, 0.0]
+        cfg["trajectory"]["error_limit"] = limit
+        tr = run_closed_loop(cfg, "adaptive")
+        peaks[limit] = float(np.max(np.abs(tr.qd[:, 0])))
+        assert np.max(np.abs(tr.e1[tr.t >= 4.0])) < 0.04  # Sec. 5.2.3's bound, both ways
+    assert peaks[0.1] < 5.0 + 0.5 * math.pi < peaks[math.inf]

@@ -76,6 +76,7 @@ class Sim(Section):
 class Trajectory(Section):
     amplitude: Annotated[float, number()]
     omega: Positive
+    error_limit: Positive
 
 
 class Elbow(Section):

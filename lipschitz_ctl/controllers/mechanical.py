@@ -102,20 +102,39 @@ def _period(dt: Any) -> float:
 # ----------------------------------------------------------------------------
 @dataclass(frozen=True)
 class DesiredTrajectory:
-    """q_d1(t) = amplitude sin(omega t) (Sec. 5.2.3: 0.5 sin(pi t)) with its derivatives."""
+    """q_d1(t) = amplitude sin(omega t) (Sec. 5.2.3: 0.5 sin(pi t)) with its derivatives.
+
+    ``error_limit`` (rad, not in the thesis): every law that tracks this reference — (5.79), the
+    estimator (5.93), (5.107) — uses the position error saturated at ±error_limit (:meth:`saturate`).
+    Inside the limit nothing changes (the thesis's run peaks at |e| = 0.017 rad, the limit is 0.1);
+    outside, e_v = ė + Γ·sat(e) and q̈_r = q̈_d (the saturated error's derivative is 0), so a loop
+    recovering from a large error (a restarted controller, a tripped watchdog) approaches the
+    reference at |ė| ≤ Γ·error_limit instead of with saturated torque, overshoot and a velocity trip.
+    """
 
     amplitude: float = 0.5
     omega: float = math.pi
+    error_limit: float = math.inf
 
     def __post_init__(self) -> None:
         finite_scalar("amplitude", self.amplitude)
         positive("omega", self.omega)
+        if not self.error_limit > 0:
+            raise ValidationError(f"error_limit must be > 0 (inf for none), got {self.error_limit}")
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> DesiredTrajectory:
-        """From section ``trajectory`` (keys ``amplitude`` rad, ``omega`` rad/s)."""
+        """From section ``trajectory`` (keys ``amplitude`` rad, ``omega`` rad/s, ``error_limit`` rad)."""
         sec = _section(cfg, "trajectory")
-        return cls(float(_key(sec, "trajectory", "amplitude")), float(_key(sec, "trajectory", "omega")))
+        return cls(float(_key(sec, "trajectory", "amplitude")), float(_key(sec, "trajectory", "omega")),
+                   float(_key(sec, "trajectory", "error_limit")))
+
+    def saturate(self, e: float, e_dot: float) -> tuple[float, float]:
+        """(sat(e), d sat(e)/dt): (e, ė) inside ±error_limit, (±error_limit, 0) outside."""
+        lim = self.error_limit
+        if -lim <= e <= lim:
+            return e, e_dot
+        return (lim if e > 0.0 else -lim), 0.0
 
     def __call__(self, t: float) -> tuple[float, float, float]:
         """(q_d, dq_d/dt, d^2 q_d/dt^2) at time t."""
@@ -166,7 +185,8 @@ class ElbowTorqueSchedule:
 # ----------------------------------------------------------------------------
 @dataclass(frozen=True)
 class TrackingSignals:
-    """e = q1 - q_d1, e_dot, e_v = e_dot + Gamma e, qr_dot = dq_d - Gamma e, qr_ddot = ddq_d - Gamma e_dot."""
+    """e = q1 - q_d1, e_dot, e_v = e_dot + Gamma e, qr_dot = dq_d - Gamma e, qr_ddot = ddq_d - Gamma e_dot
+    (Sec. 5.2.2; e_v, qr_dot, qr_ddot with the saturated error, see :class:`DesiredTrajectory`)."""
 
     e: float
     e_dot: float
@@ -180,7 +200,8 @@ def tracking_signals(traj: DesiredTrajectory, gamma: float, t: float, q1: float,
     qd, qd_dot, qd_ddot = traj(t)
     e = q1 - qd
     e_dot = qd1 - qd_dot
-    return TrackingSignals(e, e_dot, e_dot + gamma * e, qd_dot - gamma * e, qd_ddot - gamma * e_dot)
+    es, es_dot = traj.saturate(e, e_dot)
+    return TrackingSignals(e, e_dot, e_dot + gamma * es, qd_dot - gamma * es, qd_ddot - gamma * es_dot)
 
 
 def base_link_regressors(qd1: float, qr_dot: float, qr_ddot: float, sign_smoothing: float
@@ -464,11 +485,11 @@ class BaseLinkEstimator:
             # e_v, qr_dot, qr_ddot (Sec. 5.2.2) and -Y^T e_v with Y in closed form (base_link_regressor)
             qd, qd_dot, qd_ddot = self.trajectory(tt)
             lam = self.gamma
-            e = q - qd
             e_dot = v - qd_dot
+            e, es_dot = self.trajectory.saturate(q - qd, e_dot)  # (the saturated error; see DesiredTrajectory)
             e_v = e_dot + lam * e
             qr_dot = qd_dot - lam * e
-            qr_ddot = qd_ddot - lam * e_dot
+            qr_ddot = qd_ddot - lam * es_dot
             y = [
                 -e_v * qr_ddot,
                 -e_v * (tau * qr_ddot + 0.5 * (v + qr_dot)),
@@ -679,8 +700,8 @@ class IdealBaseController:
         _period(dt)
         p = self.params
         qd, qd_dot, qd_ddot = self.trajectory(tt)
-        e = x1 - qd
         e_dot = v1 - qd_dot
+        e, _ = self.trajectory.saturate(x1 - qd, e_dot)  # the saturated error (DesiredTrajectory)
         inertia = p.p1 - p.p2 - (p.p3**2 / p.p2) * math.cos(x2) ** 2
         inertia_rate = float(base_link_inertia_rate(p, x2, v2))
         d_bar = float(base_link_disturbance_bar(p, x2, v1, v2, u2))
