@@ -106,10 +106,11 @@ class DesiredTrajectory:
 
     ``error_limit`` (rad, not in the thesis): every law that tracks this reference — (5.79), the
     estimator (5.93), (5.107) — uses the position error saturated at ±error_limit (:meth:`saturate`).
-    Inside the limit nothing changes (the thesis's run peaks at |e| = 0.017 rad, the limit is 0.1);
-    outside, e_v = ė + Γ·sat(e) and q̈_r = q̈_d (the saturated error's derivative is 0), so a loop
-    recovering from a large error (a restarted controller, a tripped watchdog) approaches the
-    reference at |ė| ≤ Γ·error_limit instead of with saturated torque, overshoot and a velocity trip.
+    Inside the limit nothing changes (the thesis's run peaks at ``abs(e) = 0.017`` rad, the limit is
+    0.1); outside, e_v = ė + Γ·sat(e) and q̈_r = q̈_d (the saturated error's derivative is 0), so a
+    loop recovering from a large error (a restarted controller, a tripped watchdog) approaches the
+    reference at ``abs(ė) <= Γ·error_limit`` instead of with saturated torque, overshoot and a
+    velocity trip.
     """
 
     amplitude: float = 0.5
