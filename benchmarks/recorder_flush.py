@@ -55,9 +55,8 @@ def live(L: Any, recorder_params: dict[str, Any], seconds: float, kills: int, wo
         cpu = 100.0 * (proc_cpu_s(rec.pid) - c0) / (time.monotonic() - w0)
         rec.send(signal.SIGINT)
         rec.wait(30)
-        steady = bags.read_raw(workdir / "steady").messages
-        steady_rate = len(steady) / max(1e-9, (steady[-1].timestamp_ns - steady[0].timestamp_ns) * 1e-9)
         loss_s, loss_msgs = [], []
+        not_receiving = 0
         seen_gids = {bytes(e.endpoint_gid) for e in probe.node.get_subscriptions_info_by_topic("/joint_states")}
         for i in range(kills):
             r = g.start("recorder", name=f"rec{i}", bag_dir=str(workdir), bag_name=f"k{i}", **recorder_params)
@@ -68,18 +67,22 @@ def live(L: Any, recorder_params: dict[str, Any], seconds: float, kills: int, wo
 
             probe.spin_until(new_sub, 60, "the new recorder's subscription in the graph")
             seen_gids |= {bytes(e.endpoint_gid) for e in probe.node.get_subscriptions_info_by_topic("/joint_states")}
-            t_sub = time.time()
-            probe.spin_for(1.5 + 0.1 * i)  # kill at different phases of the chunk cycle
+            # the probe sees the subscription up to ~2 s before or after the recorder gets its first
+            # message; 3 s later it records (~1.5 MB, several 256 KiB chunks) in either policy
+            probe.spin_for(3.0 + 0.1 * i)  # kill at different phases of the chunk cycle
             t_kill_wall = time.time()
             r.kill()
             msgs = bags.recover_raw(workdir / f"k{i}").messages
-            last = max(m.timestamp_ns for m in msgs) * 1e-9 if msgs else t_sub
+            if not msgs:  # it never got a message: nothing to lose, not a measurement
+                not_receiving += 1
+                continue
+            last = max(m.timestamp_ns for m in msgs) * 1e-9
             loss_s.append(t_kill_wall - last)
             # messages the recorder had taken but not flushed: the unflushed time times its own recent
             # write rate (messages it had not taken yet, still queued in DDS, are not its loss)
-            recent = sum(1 for m in msgs if m.timestamp_ns * 1e-9 > last - 1.0)
-            loss_msgs.append((t_kill_wall - last) * (recent if msgs else steady_rate))
-        return {"recorder_cpu_percent": cpu, "loss_s": loss_s, "loss_msgs": loss_msgs, "steady_bag": workdir / "steady"}
+            loss_msgs.append((t_kill_wall - last) * sum(1 for m in msgs if m.timestamp_ns * 1e-9 > last - 1.0))
+        return {"recorder_cpu_percent": cpu, "loss_s": loss_s, "loss_msgs": loss_msgs, "steady_bag": workdir / "steady",
+                "not_receiving": not_receiving}
 
 
 def offline(bag: Path) -> list[list[Any]]:
@@ -146,12 +149,14 @@ def run(quick: bool = False, *, kills: int | None = None, seconds: float | None 
     cols = ["policy", "recorder CPU %", "kills", "loss median [s]", "loss max [s]", "lost msgs median",
             "lost msgs max", "µs / message", "× size only", "bag [MB]", "size overhead %"]
     notes = ["live loss [s]: kill time minus the receive time of the last recovered message; lost messages: "
-             "(that time) × (the recorder's write rate over the last recovered second); each kill 1.5-2.2 s "
+             "(that time) × (the recorder's write rate over the last recovered second); each kill 3-3.7 s "
              "after the new recorder's subscription appeared in the graph",
              "offline: the steady run's messages written again through BagWriter with each policy, best of 3, "
              "ratios to the size-only policy in the same process"]
     for arm, rs in res.items():
-        notes.append(f"{arm}: loss per kill [s] " + ", ".join(f"{x:.3f}" for r in rs for x in r["loss_s"]))
+        skipped = sum(r["not_receiving"] for r in rs)
+        notes.append(f"{arm}: loss per kill [s] " + ", ".join(f"{x:.3f}" for r in rs for x in r["loss_s"])
+                     + (f" ({skipped} kills of a recorder that had no message yet not counted)" if skipped else ""))
     summary = {"recorder_flush": {"live": {a: {"loss_s": [x for r in rs for x in r["loss_s"]],
                                                "cpu_percent": [r["recorder_cpu_percent"] for r in rs]}
                                            for a, rs in res.items()}}}
