@@ -18,13 +18,14 @@ points at another colcon install (e.g. of main, for a before/after comparison).
 from __future__ import annotations
 
 import argparse
-import random
 import signal
 import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -37,7 +38,7 @@ SIGNALS = {"SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM}
 
 
 
-def one_run(L: Any, moment: str, sig: int, workdir: Path, rng: random.Random) -> dict[str, tuple[int, bool]]:
+def one_run(L: Any, moment: str, sig: int, workdir: Path, rng: np.random.Generator) -> dict[str, tuple[int, bool]]:
     """Exit status and 'traceback printed' of each node for one run."""
     mode = "lockstep" if moment in ("lockstep", "after the run") else "realtime"
     plant: dict[str, Any] = {"start_subscribers": 5, "start_delay_s": 0.3}  # 4 nodes + the probe
@@ -80,7 +81,7 @@ def run(quick: bool = False, *, runs: int | None = None, install: Path | None = 
 
     L = launcher(install)
     runs = runs if runs is not None else (1 if quick else 10)
-    rng = random.Random(20261214)
+    rng = np.random.default_rng(20261214)
     tally: dict[tuple[str, str, str], list[tuple[int, bool]]] = {}
     t0 = time.monotonic()
     setup_failures: list[str] = []

@@ -1,6 +1,9 @@
 """Fixtures of the fault-injection suite: a :class:`~faults.launcher.Graph` per test on its own domain.
 
 Every process a test starts is SIGKILLed and reaped at teardown, also when the test failed.
+Lockstep runs whose every sample is counted give the plant ``start_delay_s=1.5`` after its
+subscribers are matched (as test_ros_multiprocess does): a reader the plant has matched may not
+have matched the plant yet (issue 10, item 3, the start-up race).
 """
 
 from __future__ import annotations

@@ -35,7 +35,7 @@ def test_killed_recorder_of_an_idle_graph_loses_nothing_and_replay_recover_reads
     others = [g.start(n) for n in ("observer", "estimator", "controller")]
     # 300 samples of all topics are ~290 KB: the size threshold (256 KiB) closes one chunk after ~273 samples,
     # the rest stays in the open chunk unless the age flush closes it (checked: with chunk_flush_s=60 this fails)
-    plant = g.start("plant", duration_s=0.6, start_subscribers=4, start_delay_s=0.5, shutdown_when_done=True)
+    plant = g.start("plant", duration_s=0.6, start_subscribers=4, start_delay_s=1.5, shutdown_when_done=True)
     assert plant.wait(90) == 0 and "Traceback" not in plant.output(), plant.tail()
     bag = g.workdir / "bag"
     end = time.monotonic() + 20  # bounded: the timer flushes the idle chunk within 1.5 FLUSH_S

@@ -91,6 +91,8 @@ def test_cleaner_removes_only_unlocked_old_segments_and_ports(tmp_path):
 
 def test_sigkilled_graph_leaves_no_shared_memory_and_the_next_run_on_its_domain_is_exact(launch):
     g = launch("realtime")
+    # port files of this domain that exist already (zombies of other programs' killed runs) are not ours
+    before = {n: (SHM / n).stat().st_ino for n in domain_ports(g.domain_id)}
     procs = [g.start(n) for n in ("observer", "estimator", "controller")]
     procs.append(g.start("recorder", bag_dir=str(g.workdir), bag_name="killed"))
     procs.append(g.start("plant", start_subscribers=4, start_delay_s=0.5))
@@ -100,21 +102,22 @@ def test_sigkilled_graph_leaves_no_shared_memory_and_the_next_run_on_its_domain_
     assert {p.name: shm_files_mapped(p.pid) for p in procs} == {p.name: set() for p in procs}
     for p in procs:
         assert p.kill() == -signal.SIGKILL
-    # nothing stale of this domain in /dev/shm: the only port files are the probe's (this process, SHM on)
+    # nothing stale of this domain in /dev/shm: the only new port files are the probe's (this process, SHM on)
     held = locked_inodes()
-    assert [n for n in domain_ports(g.domain_id) if not any(lk.stat().st_ino in held for lk in lock_files(n))] == []
+    new = [n for n in domain_ports(g.domain_id) if before.get(n) != (SHM / n).stat().st_ino]
+    assert [n for n in new if not any(lk.stat().st_ino in held for lk in lock_files(n))] == []
     # a new lockstep run on the same domain: every sample of it goes around the loop and into the bag
     g2 = launch("lockstep", domain_id=g.domain_id)
     rec = g2.start("recorder", bag_dir=str(g2.workdir), bag_name="next")
     others = [g2.start(n) for n in ("observer", "estimator", "controller")]
-    plant = g2.start("plant", duration_s=0.4, start_subscribers=4, start_delay_s=0.5, shutdown_when_done=True)
+    plant = g2.start("plant", duration_s=0.4, start_subscribers=4, start_delay_s=1.5, shutdown_when_done=True)
     assert plant.wait(90) == 0, plant.tail()
     for p in [rec, *others]:
         p.send(signal.SIGINT)
         assert p.wait(20) == 0, p.tail()
     counts = bags.topic_counts(list(bags.iter_raw(g2.workdir / "next")))
     assert all(counts[t] == 200 for t in ("/joint_states", "/joint_commands", "/estimator/estimate",
-                                           "/observer/state")), counts
+                                           "/observer/state")), {**counts, "plant": plant.output()[-3000:]}
 
 
 def test_next_node_start_removes_what_killed_shm_nodes_left_and_keeps_live_files(launch):

@@ -72,7 +72,7 @@ def test_plant_exits_0_after_its_run_finished(launch):
     states = probe.subscribe("/joint_states", mode="lockstep")
     procs = {n: g.start(n) for n in ("observer", "estimator", "controller")}
     # 4 subscribers: the three nodes and the probe, so that the probe sees the whole 0.2 s run
-    procs["plant"] = g.start("plant", duration_s=0.2, start_subscribers=4, start_delay_s=0.5)
+    procs["plant"] = g.start("plant", duration_s=0.2, start_subscribers=4, start_delay_s=1.5)
     probe.spin_until(lambda: len(states) >= 100, 60, "the 0.2 s run")
     probe.spin_for(0.5)
     assert len(states) == 100 and procs["plant"].alive  # finished, idle, still up
