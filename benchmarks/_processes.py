@@ -34,3 +34,23 @@ def proc_cpu_s(pid: int) -> float:
     """CPU time (user + system) of a running process [s], from ``/proc/<pid>/stat``."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def bench_main(doc: str, run: Any, options: dict[str, tuple[Any, Any, str]]) -> int:
+    """Command line of a process benchmark: ``--quick`` and ``--<option>`` for each of ``options``.
+
+    ``options``: ``name -> (type, default, help)``; the parsed values go to ``run(quick, **values)``
+    and its table is printed.
+    """
+    import argparse
+
+    from lipschitz_ctl.bench import print_result
+
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    for name, (typ, default, text) in options.items():
+        ap.add_argument(f"--{name.replace('_', '-')}", type=typ, default=default, help=text)
+    ap.add_argument("--quick", action="store_true", help="a short run")
+    values = vars(ap.parse_args())
+    quick = values.pop("quick")
+    print_result(run(quick, **values))
+    return 0

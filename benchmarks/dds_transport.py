@@ -19,7 +19,6 @@ Result recorded in docs/decisions.md ("DDS transport of the node executables").
 
 from __future__ import annotations
 
-import argparse
 import signal
 import statistics
 import sys
@@ -34,7 +33,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
-from _processes import launcher, proc_cpu_s  # noqa: E402
+from _processes import bench_main, launcher, proc_cpu_s  # noqa: E402
 
 TRANSPORTS = {
     "Fast DDS default (SHM + UDP)": {"LIPSCHITZ_CTL_DDS_TRANSPORT": "fastdds"},
@@ -187,16 +186,9 @@ def run(quick: bool = False, *, kills: int | None = None, seconds: float | None 
 
 
 def main() -> int:
-    from lipschitz_ctl.bench import print_result
-
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--kills", type=int, default=None)
-    ap.add_argument("--seconds", type=float, default=None)
-    ap.add_argument("--rounds", type=int, default=2)
-    ap.add_argument("--quick", action="store_true")
-    a = ap.parse_args()
-    print_result(run(a.quick, kills=a.kills, seconds=a.seconds, rounds=a.rounds))
-    return 0
+    return bench_main(__doc__, run, {"kills": (int, None, "recorder SIGKILLs per transport"),
+                                     "seconds": (float, None, "steady real-time window [s]"),
+                                     "rounds": (int, 2, "alternating rounds")})
 
 
 if __name__ == "__main__":

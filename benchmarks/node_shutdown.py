@@ -17,7 +17,6 @@ points at another colcon install (e.g. of main, for a before/after comparison).
 
 from __future__ import annotations
 
-import argparse
 import signal
 import sys
 import tempfile
@@ -31,7 +30,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
-from _processes import launcher  # noqa: E402
+from _processes import bench_main, launcher  # noqa: E402
 
 MOMENTS = ("any moment", "start-up wait", "real time", "lockstep", "after the run")
 SIGNALS = {"SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM}
@@ -122,15 +121,8 @@ def run(quick: bool = False, *, runs: int | None = None, install: Path | None = 
 
 
 def main() -> int:
-    from lipschitz_ctl.bench import print_result
-
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--runs", type=int, default=None)
-    ap.add_argument("--install", type=Path, default=None, help="another colcon install base (its install/)")
-    ap.add_argument("--quick", action="store_true")
-    a = ap.parse_args()
-    print_result(run(a.quick, runs=a.runs, install=a.install))
-    return 0
+    return bench_main(__doc__, run, {"runs": (int, None, "runs per signal and moment"),
+                                     "install": (Path, None, "another colcon install base (its install/)")})
 
 
 if __name__ == "__main__":

@@ -17,7 +17,6 @@
 
 from __future__ import annotations
 
-import argparse
 import signal
 import statistics
 import sys
@@ -30,7 +29,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
-from _processes import launcher, proc_cpu_s  # noqa: E402
+from _processes import bench_main, launcher, proc_cpu_s  # noqa: E402
 
 FLUSH_S = 0.1
 
@@ -165,16 +164,9 @@ def run(quick: bool = False, *, kills: int | None = None, seconds: float | None 
 
 
 def main() -> int:
-    from lipschitz_ctl.bench import print_result
-
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--kills", type=int, default=None)
-    ap.add_argument("--seconds", type=float, default=None)
-    ap.add_argument("--main-install", type=Path, default=None, help="colcon install base of main (the 'before')")
-    ap.add_argument("--quick", action="store_true")
-    a = ap.parse_args()
-    print_result(run(a.quick, kills=a.kills, seconds=a.seconds, main_install=a.main_install))
-    return 0
+    return bench_main(__doc__, run, {"kills": (int, None, "recorder SIGKILLs per policy"),
+                                     "seconds": (float, None, "steady window for the CPU [s]"),
+                                     "main_install": (Path, None, "colcon install base of main (the 'before')")})
 
 
 if __name__ == "__main__":
