@@ -2,7 +2,8 @@
 
 What stays here is what [project] cannot say: the packages, the ``data_files``
 that make this an ament package under colcon (the ament index marker,
-package.xml, ``config/*.yaml`` and the Fast DDS profiles ``config/*.xml`` under ``share/``), and license and python_requires (see
+package.xml, ``config/*.yaml`` and the Fast DDS profiles ``config/*.xml`` under ``share/``),
+and license and python_requires (see
 pyproject.toml). ``colcon build`` installs the console scripts of
 [project.scripts] into ``lib/lipschitz_ctl`` (setup.cfg) so that
 ``ros2 run lipschitz_ctl <exe>`` finds them; ``pip install`` puts them in
