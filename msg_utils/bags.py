@@ -20,6 +20,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
+from typing import Any
 
 from lipschitz_ctl.errors import BagError
 
@@ -65,6 +66,12 @@ class BagWriter:
     dies too, and would cost a disk round trip per chunk. So a killed
     recorder loses at most the messages of the last ``chunk_age_s`` (plus the
     time to the next check), whatever their size.
+
+    Memory stays flat in long runs: rosbags keeps every chunk's index entry
+    (a ``BytesIO`` of ~160 bytes, ~740 bytes of RSS with its buffer) until the
+    MCAP summary is written at close — 0.44 MB per minute at one chunk per
+    0.1 s (measured in a soak). The entries are spilled to a file beside the
+    ``.mcap`` as chunks close and read back at :meth:`close`.
     """
 
     path: Path
@@ -88,6 +95,8 @@ class BagWriter:
         self._conns: dict[str, object] = {}
         #: ``clock()`` when the first message of the open chunk was written (None: chunk empty).
         self._chunk_opened: float | None = None
+        self._spill: Any = None  # chunk-index entries of closed chunks (see the class notes)
+        self._spilled = 0
 
     def open(self) -> BagWriter:
         """Create the bag directory and register every topic."""
@@ -126,6 +135,7 @@ class BagWriter:
             return
         if not chunk.msgs:  # rosbags closed the chunk itself (> 1 MiB) after this message: hand it to the OS
             storage.bio.flush()
+            self._spill_index(storage)
             self._chunk_opened = None
             self.chunks_closed += 1
             return
@@ -145,8 +155,41 @@ class BagWriter:
         """Close the open chunk and hand it to the OS (see the class notes)."""
         storage.close_chunk()  # type: ignore[attr-defined]
         storage.bio.flush()  # type: ignore[attr-defined]
+        self._spill_index(storage)
         self._chunk_opened = None
         self.chunks_closed += 1
+
+    def _spill_index(self, storage: Any) -> None:
+        """Move the closed chunks' index entries from rosbags' list to the spill file."""
+        entries = storage.chunks
+        if not entries:
+            return
+        if self._spill is None:
+            self._spill = (self.path / ".chunk-index.spill").open("w+b")
+        for rec in entries:
+            data = rec.getvalue()
+            self._spill.write(len(data).to_bytes(4, "little"))
+            self._spill.write(data)
+        self._spilled += len(entries)
+        entries.clear()
+
+    def _restore_index(self, storage: Any) -> None:
+        """Put the spilled entries back in front of rosbags' list (in order) and remove the spill file."""
+        import io
+
+        if self._spill is None:
+            return
+        self._spill.seek(0)
+        restored = []
+        for _ in range(self._spilled):
+            n = int.from_bytes(self._spill.read(4), "little")
+            rec = io.BytesIO()
+            rec.write(self._spill.read(n))
+            restored.append(rec)
+        storage.chunks[:0] = restored
+        self._spill.close()
+        (self.path / ".chunk-index.spill").unlink()
+        self._spill = None
 
     def flush_due(self) -> bool:
         """Close and flush the open chunk if it is older than ``chunk_age_s``; True if it did."""
@@ -163,6 +206,9 @@ class BagWriter:
         """Write the MCAP summary and ``metadata.yaml`` (idempotent)."""
         if self._writer is not None:
             writer, self._writer = self._writer, None
+            storage = getattr(writer, "storage", None)
+            if storage is not None and hasattr(storage, "chunks"):
+                self._restore_index(storage)
             writer.close()  # type: ignore[attr-defined]
 
     def __enter__(self) -> BagWriter:

@@ -102,3 +102,21 @@ def test_bad_chunk_age_is_refused(tmp_path, age):
 def test_bad_chunk_bytes_is_refused(tmp_path):
     with pytest.raises(BagError, match=r"chunk_bytes must be > 0, got 0"):
         bags.BagWriter(tmp_path / "b", spec(), chunk_bytes=0)
+
+
+def test_chunk_index_entries_are_spilled_and_the_summary_still_indexes_every_chunk(tmp_path):
+    from mcap.reader import make_reader
+
+    clock = FakeClock()
+    w = bags.BagWriter(tmp_path / "bag", spec(), chunk_age_s=0.1, clock=clock).open()
+    for k in range(2000):
+        clock.t += 0.011  # ~ one chunk per 10 messages
+        w.write(topics.JOINT_COMMANDS, k, cmd(k))
+        assert len(w._writer.storage.chunks) == 0  # nothing accumulates in memory
+    closed = w.chunks_closed
+    w.close()
+    assert closed > 150 and not (tmp_path / "bag" / ".chunk-index.spill").exists()
+    with open(bags.mcap_file(tmp_path / "bag"), "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) == closed + 1  # + the last, closed by close()
+    assert [m.timestamp_ns for m in bags.iter_raw(tmp_path / "bag")] == list(range(2000))

@@ -86,7 +86,6 @@ def _run(
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
-    from rclpy.task import Future
 
     from ..errors import LipschitzCtlError
     from ..harness.ros_env import isolate_discovery
@@ -120,11 +119,12 @@ def _run(
         executor = EventsExecutor(context=ctx)
         executor.add_node(node)
         # EventsExecutor.spin() of rclpy 7.1.6 never fires timers here (measured: a 10 ms timer
-        # stays silent for 5 s); spin_until_future_complete does, so spin in bounded slices of it.
-        never = Future()
+        # stays silent for 5 s); spin_once does, and returns after one event or SPIN_SLICE_S.
+        # (spin_until_future_complete fires them too, but leaks ~32 bytes per call in rclpy 7.1.6:
+        # measured 1.57 MB per 50,000 calls, i.e. ~19 KB/min in 0.1-s slices; spin_once: 0.)
         try:
             while not stop.signum and ctx.ok() and not (finished is not None and finished(node)):
-                executor.spin_until_future_complete(never, timeout_sec=SPIN_SLICE_S)
+                executor.spin_once(timeout_sec=SPIN_SLICE_S)
         except ExternalShutdownException:
             pass
         return 0
