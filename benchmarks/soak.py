@@ -139,6 +139,7 @@ def five_processes(minutes: float, workdir: Path) -> dict[str, Any]:
         cpu_percent={n: round(c, 1) for n, c in cpu.items()}, cpu_percent_total=sum(cpu.values()),
         rss_slope_kb_per_min={n: slope_kb_per_min(s, min(120.0, seconds / 5)) for n, s in sampler.samples.items()},
         rss_mb_final={n: s[-1][1] / 1024 for n, s in sampler.samples.items() if s},
+        rss_kb_series={n: [(round(t), round(r)) for t, r in s] for n, s in sampler.samples.items()},
         exit_codes=rcs, bag=bag_completeness(workdir / "soak", published),
     )
     return out
@@ -188,6 +189,7 @@ def in_process(minutes: float, workdir: Path) -> dict[str, Any]:
         mode="in-process", wall_s=loop.wall_s, cpu_percent_total=cpu, latency_p50_ms=m["latency_p50_ms"],
         rss_slope_kb_per_min={"harness": slope_kb_per_min(sampler.samples["harness"], min(120.0, seconds / 5))},
         rss_mb_final={"harness": sampler.samples["harness"][-1][1] / 1024},
+        rss_kb_series={"harness": [(round(t), round(r)) for t, r in sampler.samples["harness"]]},
         bag=bag_completeness(bag, published) if bag is not None else None,
     )
     return out
