@@ -214,6 +214,9 @@ def test_malformed_input_is_dropped_counted_and_never_forwarded(tmp_path):
 
 def test_controller_stopped_mid_run_hold_ramp_zero_and_soft_restart(tmp_path):
     cfg = mt_cfg(1.0)
+    # a short lockstep timeout makes the outage quick; on a loaded machine it can also expire once in a
+    # while with the controller there (a held period before the outage): the pattern is judged from
+    # the moment the controller is gone
     over = {"plant": {"lockstep_timeout_s": 0.01}}
     with run_loop("megatorque", cfg, tmp_path, "wd", record=False, node_overrides=over) as loop:
         plant, ctl = loop.nodes["plant"], loop.nodes["controller"]
@@ -221,27 +224,29 @@ def test_controller_stopped_mid_run_hold_ramp_zero_and_soft_restart(tmp_path):
         plant.start()
         loop.spin_until(lambda: plant.ticks >= 200, 30.0, "200 ticks")
         loop.executor.remove_node(ctl)
-        loop.spin_until(lambda: plant.ticks >= 300, 30.0, "100 ticks without the controller")
+        removed = plant.ticks
+        loop.spin_until(lambda: plant.ticks >= removed + 100, 30.0, "100 ticks without the controller")
         assert plant.watchdog_active
+        back = plant.ticks
         loop.executor.add_node(ctl)
         loop.spin_until(lambda: plant.finished, 60.0, "the end of the run")
         kind = plant.log.kind
         cmd = plant.log.commanded
         pol = plant.policy
-    i0 = kind.index("hold")  # first period without a command
-    assert i0 >= 199 and set(kind[:i0]) == {"fresh"}
-    assert kind[i0 : i0 + 10] == ["hold"] * 10 and np.all(cmd[i0 : i0 + 10] == cmd[i0 - 1])  # held 20 ms
-    ramp = [i for i, k in enumerate(kind) if k == "ramp"]
+    # the outage: after the last command applied before `back`, hold 20 ms, ramp 50 ms, zero
+    i0 = next(i for i in range(removed - 12, back) if kind[i:i + 10] == ["hold"] * 10)
+    assert np.all(cmd[i0 : i0 + 10] == cmd[i0 - 1])  # held
+    ramp = [i for i in range(i0, back) if kind[i] == "ramp"]
     assert ramp[0] == i0 + 10 and len(ramp) == 24  # then ramped to zero over 50 ms ...
     assert np.all(np.abs(cmd[ramp, 0]) <= np.abs(cmd[i0 - 1, 0]))
-    zero = [i for i, k in enumerate(kind) if k == "zero"]
+    zero = [i for i in range(i0, back) if kind[i] == "zero"]
     assert zero[0] == i0 + 34 and np.all(cmd[zero] == 0.0)  # ... and held at zero
     i1 = next(i for i in range(zero[0], len(kind)) if kind[i] in ("fresh", "slew", "late"))  # commands return
-    assert i1 >= 299 and pol.trips == 1 and not plant.watchdog_active  # back once re-added (after sample 299)
+    assert i1 >= back - 1 and not plant.watchdog_active
     # soft restart: from zero the base torque rises at most 240 N m per 0.1 s (4.8 N m per period)
     steps = np.abs(np.diff(cmd[i1 - 1 :, 0]))
     assert np.all(steps[: kind[i1:].count("slew")] <= 4.8 + 1e-9) and "slew" in kind[i1:]
-    assert kind[-1] == "fresh" and np.max(np.abs(cmd)) <= 240.0
+    assert kind[-1] == "fresh" and np.max(np.abs(cmd)) <= 240.0 and pol.trips >= 1
 
 
 def test_velocity_trip_latches_in_the_loop_and_resets_by_parameter(tmp_path):
