@@ -2,7 +2,7 @@
 
 What a ROS user runs (colcon-common-extensions, pinned in requirements.txt). The
 build must install the node executables where `ros2 run` finds them; `colcon
-test` must run the package's pytest suite (here a two-file subset through
+test` must run the package's pytest suite (here a three-file subset, one of them real-ROS, through
 ``--pytest-args``, which is how colcon forwards a selection: the whole suite is
 already `make test`, running it twice would double CI time).
 """
@@ -53,7 +53,7 @@ def test_colcon_build_and_test_in_a_fresh_workspace(tmp_path: Path) -> None:
     assert found.stdout.strip() == str(prefix), found.stderr
 
     tested = _colcon(ws, "test", "--packages-select", "lipschitz_ctl",
-                     "--pytest-args", "test/test_seeding.py", "test/test_delta.py")
+                     "--pytest-args", "test/test_seeding.py", "test/test_delta.py", "test/test_ros_smoke.py")
     assert tested.returncode == 0, tested.stdout + tested.stderr
     report = ET.parse(ws / "build" / "lipschitz_ctl" / "pytest.xml").getroot()
     suite = report if report.tag == "testsuite" else report.find("testsuite")
@@ -61,5 +61,7 @@ def test_colcon_build_and_test_in_a_fresh_workspace(tmp_path: Path) -> None:
     assert int(suite.get("tests", 0)) >= 10 and int(suite.get("failures", 1)) == 0 and int(suite.get("errors", 1)) == 0
     names = {case.get("classname", "") for case in suite.iter("testcase")}
     assert any("test_seeding" in n for n in names) and any("test_delta" in n for n in names)
+    # the ROS tests find the node executables in the workspace's install/, not the checkout's
+    assert any("test_ros_smoke" in n for n in names)
     summary = _colcon(ws, "test-result", "--test-result-base", "build/lipschitz_ctl")
     assert "0 errors, 0 failures" in summary.stdout, summary.stdout

@@ -10,27 +10,20 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from lipschitz_ctl.harness.processes import INSTALL, NODES, node_env
+
 REPO = Path(__file__).resolve().parents[1]
-INSTALL = REPO / "install" / "lipschitz_ctl"
-NODES = ("plant", "observer", "estimator", "controller", "recorder")
 
 
 def colcon_env() -> dict[str, str]:
-    """What `source install/setup.bash` would set for this package."""
-    env = dict(os.environ)
-    env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(INSTALL), env.get("AMENT_PREFIX_PATH", "")]).strip(os.pathsep)
-    site = INSTALL / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
-    env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")]).strip(os.pathsep)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.pop("LIPSCHITZ_CTL_CONFIG_DIR", None)
-    return env
+    """What `source install/setup.bash` would set for this package, on the session's domain."""
+    return node_env(int(os.environ["ROS_DOMAIN_ID"]))
 
 
 @pytest.fixture

@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import REPO
 
 
 def test_jointstate_round_trip_events_executor(ros_context) -> None:
@@ -54,7 +53,8 @@ def test_jointstate_round_trip_events_executor(ros_context) -> None:
 
 
 def _install_prefix() -> Path:
-    prefix = REPO / "install" / "lipschitz_ctl"
+    from lipschitz_ctl.harness.processes import INSTALL as prefix
+
     if not (prefix / "share" / "ament_index").is_dir():
         pytest.fail("colcon install layout missing: run `bash scripts/setup.sh` (make setup)")
     return prefix

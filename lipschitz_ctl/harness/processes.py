@@ -40,11 +40,38 @@ from typing import Any
 
 from .ros_env import domain_lease
 
-__all__ = ["EXE_DIR", "NODES", "Graph", "LaunchTimeout", "NodeProcess", "Probe", "domain_lease", "stop_and_collect"]
+__all__ = [
+    "EXE_DIR", "INSTALL", "NODES", "Graph", "LaunchTimeout", "NodeProcess", "Probe", "domain_lease", "install_prefix",
+    "stop_and_collect",
+]
 
 REPO = Path(__file__).resolve().parents[2]
-#: The colcon install of a source checkout (``make setup`` builds it).
-INSTALL = REPO / "install" / "lipschitz_ctl"
+
+
+def install_prefix() -> Path:
+    """The colcon install prefix of this package that the node processes run from.
+
+    A source checkout's own ``install/lipschitz_ctl`` (``make setup`` builds it); inside a colcon
+    workspace (the checkout is ``<ws>/src/lipschitz_ctl``) the workspace's
+    ``<ws>/install/lipschitz_ctl``; otherwise the prefix the ament index (``AMENT_PREFIX_PATH``)
+    resolves. The checkout's own install is returned when none exists, so that the launcher's
+    "run make setup" error names it.
+    """
+    own = REPO / "install" / "lipschitz_ctl"
+    candidates = [own]
+    if REPO.parent.name == "src":
+        candidates.append(REPO.parents[1] / "install" / "lipschitz_ctl")
+    for entry in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if entry:
+            candidates.append(Path(entry))
+    for prefix in candidates:
+        if (prefix / "lib" / "lipschitz_ctl" / "plant").is_file():
+            return prefix
+    return own
+
+
+#: The colcon install the node executables come from (see :func:`install_prefix`).
+INSTALL = install_prefix()
 EXE_DIR = INSTALL / "lib" / "lipschitz_ctl"
 SHARE_CONFIG = INSTALL / "share" / "lipschitz_ctl" / "config"
 NODES = ("plant", "observer", "estimator", "controller", "recorder")
