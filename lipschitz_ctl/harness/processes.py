@@ -77,6 +77,12 @@ SHARE_CONFIG = INSTALL / "share" / "lipschitz_ctl" / "config"
 NODES = ("plant", "observer", "estimator", "controller", "recorder")
 
 
+#: Niceness of real-time node processes: a control loop is given CPU before the machine's other work,
+#: as a robot's controller would be (ros2_control runs its loop at real-time priority). Needs
+#: CAP_SYS_NICE (root); without it ``nice`` says so in the node's log and runs at the default.
+REALTIME_NICE = -10
+
+
 class LaunchTimeout(AssertionError):
     """A bounded wait of the launcher ran out (the message carries the node's log tail)."""
 
@@ -255,6 +261,9 @@ class Graph:
         Picks ``config/<scenario>_nodes.yaml``.
     env
         Extra environment variables of every process.
+    nice
+        Niceness of the node processes; default :data:`REALTIME_NICE` in real time, unchanged in
+        lockstep (where time does not depend on the scheduler).
     """
 
     def __init__(
@@ -265,6 +274,7 @@ class Graph:
         mode: str = "realtime",
         scenario: str = "megatorque",
         env: Mapping[str, str] | None = None,
+        nice: int | None = None,
     ) -> None:
         if not (EXE_DIR / "plant").exists():
             raise LaunchTimeout(f"colcon install missing ({EXE_DIR}): run `make setup` first")
@@ -275,6 +285,7 @@ class Graph:
         self.params_files = [SHARE_CONFIG / "ros.yaml", SHARE_CONFIG / f"{scenario}_nodes.yaml"]
         self.procs: dict[str, NodeProcess] = {}
         self._probes: list[Probe] = []
+        self.nice = (REALTIME_NICE if mode == "realtime" else None) if nice is None else nice
 
     def start(
         self, node: str, *, name: str | None = None, env: Mapping[str, str] | None = None,
@@ -295,7 +306,8 @@ class Graph:
         if self.mode == "lockstep":
             sets["use_sim_time"] = True
         sets.update(params)
-        cmd = [*prefix, str(EXE_DIR / node), "--ros-args"]
+        niceness = ["nice", "-n", str(self.nice)] if self.nice else []
+        cmd = [*prefix, *niceness, str(EXE_DIR / node), "--ros-args"]
         for f in self.params_files:
             cmd += ["--params-file", str(f)]
         for k, v in sets.items():

@@ -40,13 +40,24 @@ def domain_ports(domain_id: int) -> list[str]:
     return [m[0] for m in ports if m and lo <= int(m[1]) < hi]
 
 
-def locked_inodes() -> set[int]:
-    """Inodes with a lock held by a live process (``/proc/locks``: ``... maj:min:inode start end``)."""
-    out = set()
+def lock_holders() -> dict[int, set[int]]:
+    """``{inode: pids}`` of the locks held by live processes (``/proc/locks``: ``... pid maj:min:inode ...``)."""
+    out: dict[int, set[int]] = {}
     for line in Path("/proc/locks").read_text().splitlines():
-        dev_inode = line.split()[5] if "->" not in line else line.split()[6]
-        out.add(int(dev_inode.rsplit(":", 1)[1]))
+        fields = line.split()[1:] if "->" not in line else line.split()[2:]
+        out.setdefault(int(fields[4].rsplit(":", 1)[1]), set()).add(int(fields[3]))
     return out
+
+
+def locked_inodes() -> set[int]:
+    """Inodes with a lock held by a live process."""
+    return set(lock_holders())
+
+
+def holders(name: str) -> set[int]:
+    """Pids holding a lock file of SHM segment ``name``."""
+    held = lock_holders()
+    return set().union(*(held.get(lk.stat().st_ino, set()) for lk in lock_files(name)))
 
 
 def lock_files(name: str) -> list[Path]:
@@ -128,8 +139,17 @@ def test_next_node_start_removes_what_killed_shm_nodes_left_and_keeps_live_files
     procs = [g.start(n) for n in ("observer", "estimator", "controller")]
     probe = g.probe()  # this process: a live SHM participant of the same domain
     probe.wait_for_nodes(["observer", "estimator", "controller"], 60)
-    probe.spin_for(1.0)
-    mapped = set().union(*(shm_files_mapped(p.pid) for p in procs))
+    pids = {p.pid for p in procs}
+
+    def mapped_segments() -> set[str]:
+        return set().union(*(shm_files_mapped(p.pid) for p in procs))
+
+    def ready() -> bool:  # every node has its own segment and has mapped this process's (discovery done)
+        owners = [holders(n) for n in mapped_segments()]
+        return all(any(pid in o for o in owners) for pid in pids) and any(os.getpid() in o for o in owners)
+
+    probe.spin_until(ready, 60, "the nodes' own SHM segments and this process's mapped by them")
+    mapped = mapped_segments()
     assert mapped, "Fast DDS defaults should map shared memory"
     for p in procs:
         p.kill()
