@@ -25,6 +25,7 @@ Decisions (see the report / docs/decisions.md):
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,13 +33,18 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import NumericalError, ValidationError
+from ...errors import InfeasibleError, NumericalError, ValidationError
 from ...validation import positive
 from .certificate import closed_loop_matrix
-from .sdp import DEFAULT_SOLVERS, SolveInfo, block_diag_expr, max_eig, solve, sym
+from .lmi_structured import step1_reduced, step2_reduced
+from .sdp import DEFAULT_SOLVERS, SOLVED, SolveInfo, block_diag_expr, max_eig, solve, sym
 from .system import LargeScaleSystem, block_diag_of, split_block_diag
 
 FloatArray = NDArray[np.float64]
+
+FORMULATIONS = ("auto", "cvxpy", "structured")
+#: ``formulation="auto"`` switches to the structured form when the Step-2 LMI (3n + r rows) is larger.
+STRUCTURED_ABOVE = 100
 
 
 @dataclass(frozen=True)
@@ -60,7 +66,14 @@ class LmiOptions:
     alpha_bar, beta_bar
         ᾱᵢ of (3.36) (γᵢ < 1/ᾱᵢ²) and β̄ᵢ of (3.37) (βᵢ > β̄ᵢ).
     solvers
-        cvxpy solver names, tried in order.
+        cvxpy solver names, tried in order (the ``"cvxpy"`` formulation).
+    formulation
+        ``"cvxpy"``: (3.28)/(3.29) or (3.40)/(3.41) as written, one LMI of size n + r and one of
+        size 3n + r, solved through cvxpy by ``solvers``. ``"structured"``: the exactly
+        equivalent per-subsystem form of :mod:`.lmi_structured` (blocks of size ≤ 4nᵢ and one
+        r × r block) solved by the interior-point method of :mod:`.structured_sdp`.
+        ``"auto"`` (default): ``"structured"`` once the Step-2 LMI has more than
+        ``STRUCTURED_ABOVE`` rows, else ``"cvxpy"``.
     """
 
     margin: float = 0.5
@@ -70,6 +83,7 @@ class LmiOptions:
     alpha_bar: float = 1e-3
     beta_bar: float = 1e-4
     solvers: tuple[str, ...] = DEFAULT_SOLVERS
+    formulation: str = "auto"
 
     def validated(self) -> LmiOptions:
         """A checked copy."""
@@ -77,7 +91,16 @@ class LmiOptions:
             positive(name, getattr(self, name))
         if not self.solvers:
             raise ValidationError("solvers must name at least one cvxpy solver")
+        if self.formulation not in FORMULATIONS:
+            raise ValidationError(f"formulation must be one of {FORMULATIONS}, got {self.formulation!r}")
         return self
+
+    def resolved_formulation(self, system: LargeScaleSystem) -> str:
+        """``"cvxpy"`` or ``"structured"`` for this system (``"auto"`` decided by the Step-2 size 3n + r)."""
+        if self.formulation != "auto":
+            return self.formulation
+        r = sum(s.H.shape[0] for s in system.subsystems)
+        return "structured" if 3 * system.n + r > STRUCTURED_ABOVE else "cvxpy"
 
 
 @dataclass(frozen=True)
@@ -212,6 +235,29 @@ def _step1(
     return 0.5 * (Yv + Yv.T), Mv, gv, info, max_eig(Fv)
 
 
+def _structured_info(status: str, solver: str, attempts: tuple[tuple[str, str], ...], seconds: float,
+                     what: str) -> SolveInfo:
+    """SolveInfo of the structured form; raises InfeasibleError unless a solver solved it."""
+    if status not in SOLVED:
+        summary = ", ".join(f"{s}: {st}" for s, st in attempts)
+        raise InfeasibleError(f"{what} was not solved ({summary})", status=attempts[-1][1])
+    return SolveInfo(status, solver, seconds, attempts)
+
+
+def _step1_structured(
+    system: LargeScaleSystem, opts: LmiOptions
+) -> tuple[FloatArray, FloatArray, FloatArray, SolveInfo, float]:
+    """Step 1 (3.28)/(3.40) in the per-subsystem form (:mod:`.lmi_structured`), re-checked on F_opt."""
+    t0 = time.perf_counter()
+    res = step1_reduced(system, margin=opts.margin, definiteness=opts.definiteness, bounded=opts.bounded,
+                        alpha_bar=opts.alpha_bar)
+    what = "LMI Step 1 (3.40)" if opts.bounded else "LMI Step 1 (3.28)"
+    info = _structured_info(res.sdp.status, res.solver, res.attempts, time.perf_counter() - t0, what)
+    Yv = block_diag_of(list(res.Y))
+    Mv = block_diag_of(list(res.M_bar))
+    return Yv, Mv, res.gamma, info, max_eig(step1_matrix(system, Yv, Mv, res.gamma))
+
+
 def step1_matrix(system: LargeScaleSystem, Y: FloatArray, M_bar: FloatArray, gamma: FloatArray) -> FloatArray:
     """F_opt of (3.28) at given Y, M̄_D, γ (numbers), for re-checks."""
     AD, BD, Hs = system.A_D, system.B_D, system.H_stack
@@ -235,14 +281,12 @@ def design_lmi(system: LargeScaleSystem, options: LmiOptions | None = None) -> L
         A solver returned a point that fails the eigenvalue re-check.
     """
     opts = (options or LmiOptions()).validated()
+    formulation = opts.resolved_formulation(system)
     subs = system.subsystems
     ns = [s.n for s in subs]
     ms = [s.m for s in subs]
-    ps = [s.p for s in subs]
-    rs = [s.H.shape[0] for s in subs]
-    N, n, r = system.N, system.n, int(sum(rs))
-    d = opts.definiteness
-    Yv, Mv, gv, info1, eig1 = _step1(system, opts)
+    step1 = _step1_structured if formulation == "structured" else _step1
+    Yv, Mv, gv, info1, eig1 = step1(system, opts)
     if eig1 >= 0 or np.min(np.linalg.eigvalsh(Yv)) <= 0 or np.any(gv <= 0):
         raise NumericalError(
             f"LMI Step 1 returned an invalid point (status {info1.status}): λ_max(F_opt) = {eig1:.3g}, "
@@ -254,9 +298,29 @@ def design_lmi(system: LargeScaleSystem, options: LmiOptions | None = None) -> L
                           strict=True)
     ]
     K_D = block_diag_of(Kblocks)  # (3.30)
-    AD, BD, CD, Hs = system.A_D, system.B_D, system.C_D, system.H_stack
+    if formulation == "structured":
+        bv, Pov, NDv, info2, eig2 = _step2_structured(system, opts, Yv, Mv, gv, Kblocks, K_D)
+    else:
+        bv, Pov, NDv, info2, eig2 = _step2(system, opts, Yv, Mv, gv, K_D)
+    if eig2 >= 0 or np.min(np.linalg.eigvalsh(Pov)) <= 0 or np.any(bv <= 0):
+        raise NumericalError(
+            f"LMI Step 2 returned an invalid point (status {info2.status}): λ_max = {eig2:.3g}, "
+            f"λ_min(P_o) = {np.min(np.linalg.eigvalsh(Pov)):.3g}, β = {bv.tolist()}"
+        )
+    return _finish(system, opts, Yv, Mv, gv, info1, eig1, Kblocks, K_D, bv, Pov, NDv, info2, eig2)
 
-    # ---- Step 2 (3.29)/(3.41) ------------------------------------------------
+
+def _step2(
+    system: LargeScaleSystem, opts: LmiOptions, Yv: FloatArray, Mv: FloatArray, gv: FloatArray, K_D: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, SolveInfo, float]:
+    """Step 2 (3.29)/(3.41) through cvxpy: P_o, N_D, β at the fixed Step-1 point."""
+    subs = system.subsystems
+    ns = [s.n for s in subs]
+    ps = [s.p for s in subs]
+    rs = [s.H.shape[0] for s in subs]
+    N, n, r = system.N, system.n, int(sum(rs))
+    d = opts.definiteness
+    AD, BD, CD, Hs = system.A_D, system.B_D, system.C_D, system.H_stack
     b = cp.Variable(N, name="beta")
     Pos = [cp.Variable((k, k), symmetric=True, name=f"Po{i + 1}") for i, k in enumerate(ns)]
     Nds = [cp.Variable((k, pi), name=f"ND{i + 1}") for i, (k, pi) in enumerate(zip(ns, ps, strict=True))]
@@ -290,11 +354,54 @@ def design_lmi(system: LargeScaleSystem, options: LmiOptions | None = None) -> L
     Pov = 0.5 * (Pov + Pov.T)
     NDv = np.asarray(ND.value, dtype=float)
     eig2 = max_eig(np.asarray(big.value, dtype=float))
-    if eig2 >= 0 or np.min(np.linalg.eigvalsh(Pov)) <= 0 or np.any(bv <= 0):
-        raise NumericalError(
-            f"LMI Step 2 returned an invalid point (status {info2.status}): λ_max = {eig2:.3g}, "
-            f"λ_min(P_o) = {np.min(np.linalg.eigvalsh(Pov)):.3g}, β = {bv.tolist()}"
-        )
+    return bv, Pov, NDv, info2, eig2
+
+
+def _step2_structured(
+    system: LargeScaleSystem, opts: LmiOptions, Yv: FloatArray, Mv: FloatArray, gv: FloatArray,
+    Kblocks: list[FloatArray], K_D: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, SolveInfo, float]:
+    """Step 2 (3.29)/(3.41) in the per-subsystem form (:mod:`.lmi_structured`), re-checked on (3.29)."""
+    ns = [s.n for s in system.subsystems]
+    ms = [s.m for s in system.subsystems]
+    t0 = time.perf_counter()
+    res = step2_reduced(system, split_block_diag(Yv, ns, ns, name="Y"), split_block_diag(Mv, ms, ns, name="M_bar_D"),
+                        gv, Kblocks, margin=opts.margin_step2, definiteness=opts.definiteness,
+                        bounded=opts.bounded, beta_bar=opts.beta_bar)
+    what = "LMI Step 2 (3.41)" if opts.bounded else "LMI Step 2 (3.29)"
+    info = _structured_info(res.sdp.status, res.solver, res.attempts, time.perf_counter() - t0, what)
+    Pov = block_diag_of(list(res.P_o))
+    NDv = block_diag_of(list(res.N_D))
+    big = step2_matrix(system, Yv, Mv, gv, K_D, res.beta, Pov, NDv)
+    return res.beta, Pov, NDv, info, max_eig(big)
+
+
+def step2_matrix(system: LargeScaleSystem, Y: FloatArray, M_bar: FloatArray, gamma: FloatArray, K_D: FloatArray,
+                 beta: FloatArray, P_o: FloatArray, N_D: FloatArray) -> FloatArray:
+    """The Step-2 matrix of (3.29) (with "ΛF_opt" as in the module notes) at given numbers, for re-checks."""
+    AD, BD, CD, Hs = system.A_D, system.B_D, system.C_D, system.H_stack
+    n, r = system.n, Hs.shape[0]
+    lam_x = np.concatenate([np.full(s.n, bi) for s, bi in zip(system.subsystems, beta, strict=True)])
+    lam_r = np.concatenate([np.full(s.H.shape[0], bi * gi)
+                            for s, bi, gi in zip(system.subsystems, beta, gamma, strict=True)])
+    W1 = Y @ AD.T + AD @ Y + (BD @ M_bar).T + BD @ M_bar
+    HYl = (Hs @ Y) * lam_x[None, :]
+    LF = np.block([[lam_x[:, None] * W1, HYl.T], [HYl, -np.diag(lam_r)]])
+    S1 = np.vstack([-BD @ K_D, np.zeros((r, n))])
+    S2 = np.vstack([np.eye(n), np.zeros((r, n))])
+    WO = AD.T @ P_o + P_o @ AD - N_D @ CD - (N_D @ CD).T
+    return np.block([[LF, S1, S2], [S1.T, WO, P_o], [S2.T, P_o, -np.eye(n)]])
+
+
+def _finish(system: LargeScaleSystem, opts: LmiOptions, Yv: FloatArray, Mv: FloatArray, gv: FloatArray,
+            info1: SolveInfo, eig1: float, Kblocks: list[FloatArray], K_D: FloatArray, bv: FloatArray,
+            Pov: FloatArray, NDv: FloatArray, info2: SolveInfo, eig2: float) -> LmiDesign:
+    """(3.31) L_D = P_o⁻¹N_D, Remark 3.5's α and the independent (3.21) re-check."""
+    subs = system.subsystems
+    ns = [s.n for s in subs]
+    ps = [s.p for s in subs]
+    N = system.N
+    Ex = np.vstack([np.repeat(np.eye(N)[i : i + 1], k, axis=0) for i, k in enumerate(ns)])  # n×N
     Lblocks: list[FloatArray] = [
         np.asarray(np.linalg.solve(Pb, Nb), dtype=float)
         for Pb, Nb in zip(split_block_diag(Pov, ns, ns, name="P_o"), split_block_diag(NDv, ns, ps, name="N_D"),
