@@ -4,13 +4,23 @@ Random controllable/observable subsystems of order 2-5 (single input/output,
 Hurwitz, spectral abscissa <= -1), one normalised bounding row Hᵢ each and
 αᵢ = 0.05/√N (so γ of (3.53) stays 0.05·√2 whatever N is). The ARE route
 (§3.3) is per subsystem, so its time must grow linearly in N; the LMI route
-(§3.2) solves two SDPs over the whole system and is run up to the N where
-it takes about a minute (or the largest N listed).
+(§3.2) solves two SDPs over the whole system. It is run in its default
+``formulation="auto"`` (the per-subsystem structured form from 3n + r > 100 on)
+up to N = 100, and as the cvxpy formulation (3.40)/(3.41) as written up to the
+first N over a minute, each N in a fresh subprocess (``--lmi-one``) so that the
+peak RSS printed is that N's own. The subprocesses run with one BLAS thread:
+on the shared 2-core machine a two-thread OpenBLAS Cholesky of order 950 took
+0.32 s against 0.022 s with one.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import os
 import resource
+import subprocess
+import sys
 import time
 import tracemalloc
 from collections.abc import Callable
@@ -72,6 +82,41 @@ def peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def lmi_one(N: int, formulation: str) -> dict[str, Any]:
+    """One LMI design of the seeded N-subsystem system, in this process: seconds, status, certificate, peak RSS."""
+    s = random_system(N, seed=1000 + N, check_are=False)
+    t0 = time.perf_counter()
+    try:
+        d = design_lmi(s, LmiOptions(margin=0.5, formulation=formulation))
+        out: dict[str, Any] = {
+            "status": d.status, "alpha": d.alpha_certified, "step1": f"{d.step1.solver}: {d.step1.status}",
+            "step2": f"{d.step2.solver}: {d.step2.status}", "seconds_step1": d.step1.seconds,
+            "seconds_step2": d.step2.seconds, "max_eig_3_21": d.max_eig_closed_loop,
+        }
+    except Exception as exc:  # report, do not hide: the table shows the failure
+        out = {"status": f"failed: {type(exc).__name__}: {str(exc)[:120]}", "alpha": float("nan"), "step1": "-",
+               "step2": "-", "seconds_step1": float("nan"), "seconds_step2": float("nan"),
+               "max_eig_3_21": float("nan")}
+    out.update(N=N, n=s.n, seconds=time.perf_counter() - t0, formulation=formulation,
+               resolved=LmiOptions(formulation=formulation).resolved_formulation(s), peak_rss_mib=peak_rss_mib())
+    return out
+
+
+def lmi_in_subprocess(N: int, formulation: str) -> dict[str, Any]:
+    """:func:`lmi_one` in a fresh interpreter (one BLAS thread), so its peak RSS is this N's alone."""
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    proc = subprocess.run([sys.executable, __file__, "--lmi-one", str(N), "--formulation", formulation],
+                          capture_output=True, text=True, env=env, check=False)
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        return {"N": N, "n": float("nan"), "seconds": float("nan"),
+                "status": f"subprocess failed: {proc.stderr[-200:]}",
+                "alpha": float("nan"), "peak_rss_mib": float("nan"), "formulation": formulation, "resolved": "-",
+                "step1": "-", "step2": "-", "seconds_step1": float("nan"), "seconds_step2": float("nan"),
+                "max_eig_3_21": float("nan")}
+    return dict(json.loads(lines[-1]))
+
+
 def run(quick: bool = False) -> BenchResult:
     rows: list[list[Any]] = []
     summary: dict[str, float] = {}
@@ -79,36 +124,61 @@ def run(quick: bool = False) -> BenchResult:
         s = random_system(N, seed=N, check_are=True)
         sec, mib, d = measure(lambda s=s: design_are(s, TUNING))
         assert all(c.satisfied for c in d.conditions if c.required)
-        rows.append(["ARE (3.58)/(3.59)", N, s.n, sec, sec / N * 1e3, mib, peak_rss_mib(), "all conditions hold", "-"])
+        rows.append(["ARE (3.58)/(3.59)", N, s.n, sec, sec / N * 1e3, mib, peak_rss_mib(), "all conditions hold", "-",
+                     "-"])
         summary[f"are_N{N}_s"] = sec
+    lmi_seconds: dict[int, float] = {}
+    for N in (2, 5) if quick else (2, 5, 10, 20, 30, 40, 50, 70, 100):
+        r = lmi_in_subprocess(N, "auto")
+        rows.append([f"LMI (3.40)/(3.41), {r['resolved']}", N, r["n"], r["seconds"], r["seconds"] / N * 1e3,
+                     float("nan"), r["peak_rss_mib"], r["status"], r["alpha"],
+                     f"{r['step1']} {r['seconds_step1']:.3g} s; {r['step2']} {r['seconds_step2']:.3g} s"])
+        summary[f"lmi_N{N}_s"] = r["seconds"]
+        lmi_seconds[N] = r["seconds"]
     budget = 60.0
     for N in (2, 5) if quick else (2, 5, 10, 20, 30, 40):
-        s = random_system(N, seed=1000 + N, check_are=False)
-        t0 = time.perf_counter()
-        try:
-            d = design_lmi(s, LmiOptions(margin=0.5))
-            status, alpha = d.status, d.alpha_certified
-        except Exception as exc:  # report, do not hide: the table shows the failure
-            status, alpha = f"failed: {type(exc).__name__}", float("nan")
-        sec = time.perf_counter() - t0
-        rows.append(["LMI (3.40)/(3.41)", N, s.n, sec, sec / N * 1e3, float("nan"), peak_rss_mib(), status, alpha])
-        summary[f"lmi_N{N}_s"] = sec
-        if sec > budget:
+        r = lmi_in_subprocess(N, "cvxpy")
+        rows.append(["LMI (3.40)/(3.41), cvxpy", N, r["n"], r["seconds"], r["seconds"] / N * 1e3, float("nan"),
+                     r["peak_rss_mib"], r["status"], r["alpha"],
+                     f"{r['step1']} {r['seconds_step1']:.3g} s; {r['step2']} {r['seconds_step2']:.3g} s"])
+        summary[f"lmi_cvxpy_N{N}_s"] = r["seconds"]
+        if not r["seconds"] <= budget:
             break
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = float("nan")
     return BenchResult(
         title="Decentralized design vs number of subsystems N (orders 2-5)",
         columns=["route", "N", "n = Σnᵢ", "time [s]", "per subsystem [ms]", "traced peak [MiB]",
-                 "process peak RSS [MiB]", "status", "LMI α certified"],
+                 "peak RSS [MiB]", "status", "LMI α certified", "steps (solver: status, seconds)"],
         rows=rows,
-        summary={"decentralized": summary},
+        summary={"decentralized": summary, "lmi_route_seconds": lmi_seconds},
         notes=[
             "ARE route: one (3.58) + one (3.59) + two δ evaluations per subsystem; linear in N.",
-            "LMI route: Clarabel, two SDPs with matrices of size n + N and 3n + N; stops after the first N over 60 s.",
+            "LMI route, auto: the cvxpy formulation while 3n + r <= 100, else the exactly equivalent per-subsystem "
+            "form (N blocks of size <= 4nᵢ, one r × r block) by the structured interior-point method "
+            "(lipschitz_ctl/design/decentralized/structured_sdp.py), Clarabel on the same form as fallback.",
+            "LMI route, cvxpy: (3.40)/(3.41) as written, Clarabel (SCS fallback), two SDPs with matrices of size "
+            "n + N and 3n + N; stops after the first N over 60 s.",
             "memory: 'traced peak' = Python/numpy allocations of one ARE design under tracemalloc (second run); "
-            "'process peak RSS' = ru_maxrss so far (monotone; the solver's own allocations show only there).",
+            "'peak RSS' = ru_maxrss (ARE rows: this process so far; LMI rows: a fresh subprocess per N).",
+            f"machine load (1-min load average) at the end of the run: {load:.2f} on {os.cpu_count()} cores.",
         ],
     )
 
 
+def _main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--lmi-one", type=int, metavar="N", help="one LMI design in this process, JSON on stdout")
+    ap.add_argument("--formulation", default="auto")
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args()
+    if a.lmi_one is not None:
+        print(json.dumps(lmi_one(a.lmi_one, a.formulation)))
+    else:
+        print_result(run(quick=a.quick))
+
+
 if __name__ == "__main__":
-    print_result(run())
+    _main()

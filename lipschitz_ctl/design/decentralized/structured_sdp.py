@@ -45,6 +45,8 @@ TOLERANCE = 1e-8
 #: Accepted as ``optimal_inaccurate`` when the iterations run out below these.
 INACCURATE_TOLERANCE = 1e-5
 MAX_ITERATIONS = 100
+#: Largest coupling block handed to Clarabel when this method fails.
+CLARABEL_FALLBACK_MAX_R = 40
 #: The name this method reports under.
 STRUCTURED_NAME = "STRUCTURED-IPM"
 #: Fraction of the step to the boundary of the cone that is taken.
@@ -178,14 +180,17 @@ class StructuredSdp:
         return _Ipm(self).run(tol, max_iterations)
 
     def solve_with_fallback(self) -> tuple[SdpResult, tuple[tuple[str, str], ...]]:
-        """:meth:`solve`, then Clarabel on the same problem unless that returned ``"optimal"``.
+        """:meth:`solve`; if it did not solve the problem and the coupling block is small, Clarabel on it.
 
-        Returns the better answer (``"optimal"`` over ``"optimal_inaccurate"`` over a failure)
-        and every attempt as (solver, status).
+        ``"optimal_inaccurate"`` is kept (the callers re-check by eigenvalues, as for Clarabel's).
+        Clarabel is tried only up to a coupling block of ``CLARABEL_FALLBACK_MAX_R`` rows (beyond, its
+        dense KKT block is the problem this method avoids). Returns the better answer and every
+        attempt as (solver, status).
         """
         first = self.solve()
         attempts = [(STRUCTURED_NAME, first.status)]
-        if first.status == "optimal":
+        r = 0 if self.coupling is None else self.coupling.C.shape[0]
+        if first.status in ("optimal", "optimal_inaccurate") or r > CLARABEL_FALLBACK_MAX_R:
             return first, tuple(attempts)
         second = solve_with_clarabel(self)
         attempts.append(("CLARABEL", second.status))
