@@ -50,8 +50,8 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 
 def _gains(s: LargeScaleSystem, Y: np.ndarray, M: np.ndarray) -> list[np.ndarray]:
     ns, ms = [x.n for x in s.subsystems], [x.m for x in s.subsystems]
-    return [Mb @ np.linalg.inv(Yb)
-            for Mb, Yb in zip(split_block_diag(M, ms, ns, name="M"), split_block_diag(Y, ns, ns, name="Y"), strict=True)]
+    Ms, Ys = split_block_diag(M, ms, ns, name="M"), split_block_diag(Y, ns, ns, name="Y")
+    return [Mb @ np.linalg.inv(Yb) for Mb, Yb in zip(Ms, Ys, strict=True)]
 
 
 def _lhs_3_21(s: LargeScaleSystem, K: np.ndarray, L: np.ndarray, Pc: np.ndarray, Po: np.ndarray,
