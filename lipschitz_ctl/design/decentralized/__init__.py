@@ -4,6 +4,8 @@
 * :mod:`.are_route` — the ARE route (§3.3): (3.53)-(3.59), (3.64)/(3.71),
   Remarks 3.7/3.12/3.13, Lemmas 3.7/3.8;
 * :mod:`.lmi_route` — the two-step LMI route (§3.2): (3.28)-(3.31), (3.40)/(3.41);
+* :mod:`.lmi_structured` — its exactly equivalent per-subsystem form, solved at large N by
+  :mod:`.structured_sdp` (an interior-point method for these block-structured SDPs);
 * :mod:`.certificate` — the closed-loop LMI (3.21) for given gains.
 
 The LMI route and the certificate use cvxpy (``pip install 'lipschitz_ctl[lmi]'``);
