@@ -2,9 +2,10 @@
 
 ``Loop`` builds plant, observer, (estimator,) controller and recorder with
 their parameter files (``config/ros.yaml`` + ``config/<scenario>_nodes.yaml``)
-and the run's overrides, waits until every publisher sees all its
-subscribers, runs N seconds in lockstep or real time, drains the recorder
-and tears everything down (also when something fails).
+and the run's overrides, configures the (lifecycle) plant, waits until
+every publisher sees all its subscribers, activates the plant and runs N
+seconds in lockstep or real time, drains the recorder, deactivates and cleans
+the plant up and tears everything down (also when something fails).
 """
 
 from __future__ import annotations
@@ -93,6 +94,7 @@ class Loop:
                     "plant", {**common, "duration_s": float(self.opts.seconds), "autostart": False}
                 )
             )
+            self._transition("configure")
             self.nodes["observer"] = ObserverNode(
                 **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("observer", common)
             )
@@ -117,12 +119,36 @@ class Loop:
             raise
         return self
 
+    def _transition(self, name: str) -> None:
+        """Drive the plant's lifecycle transition ``name`` (configure, activate, deactivate, cleanup)."""
+        plant = self.nodes["plant"]
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        ret = getattr(plant, f"trigger_{name}")()
+        if ret != TransitionCallbackReturn.SUCCESS:
+            raise HarnessError(f"the plant's {name} transition failed ({ret.to_label()}); "
+                               f"lifecycle state {plant.lifecycle_state}")
+
+    def _wind_down(self) -> None:
+        """Deactivate (zero torque) and clean the plant up, whatever state it reached."""
+        plant = self.nodes.get("plant")
+        if plant is None:
+            return
+        for name, state in (("deactivate", "active"), ("cleanup", "inactive")):
+            if plant.lifecycle_state == state:
+                self._transition(name)
+
     def __exit__(
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
         rec = self.nodes.get("recorder")
         if rec is not None:
             rec.close()
+        wind_down_error: HarnessError | None = None
+        try:
+            self._wind_down()
+        except HarnessError as err:  # raised after the teardown below (unless something failed before)
+            wind_down_error = err
         if self.executor is not None:
             for node in list(self.nodes.values()):
                 try:
@@ -137,6 +163,8 @@ class Loop:
         if self._ctx_cm is not None:
             self._ctx_cm.__exit__(exc_type, exc, tb)
             self._ctx_cm = None
+        if wind_down_error is not None and exc_type is None:
+            raise wind_down_error
 
     # --------------------------------------------------------------------------- running
     def spin_for(self, seconds: float) -> None:
@@ -217,7 +245,7 @@ class Loop:
 
     def _run_started(self, plant: Any) -> None:
         t0 = time.monotonic()
-        plant.start()
+        self._transition("activate")  # autostart false: the run starts at activation
         limit = self.opts.wall_timeout_s
         if limit is None:
             limit = 60.0 + (self.opts.seconds * (40.0 if self.opts.mode == "lockstep" else 3.0))

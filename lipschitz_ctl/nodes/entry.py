@@ -147,15 +147,24 @@ def _run(
 
 
 def plant_main(argv: Sequence[str] | None = None) -> int:
-    """``plant``: the simulated arm (or flexible link) behind its driver."""
+    """``plant``: the simulated arm (or flexible link) behind its driver, a lifecycle node.
+
+    It configures and activates itself unless its parameter ``wait_for_manager`` is true; then it
+    stays unconfigured until a lifecycle manager calls ``/plant/change_state``.
+    """
 
     def make(ctx: Any) -> Any:
         from .plant import PlantNode
 
-        return PlantNode(context=ctx, keep_log=False)
+        node = PlantNode(context=ctx, keep_log=False)
+        if not node.p["wait_for_manager"]:  # else a lifecycle manager calls /plant/change_state
+            node.trigger_configure()
+            node.trigger_activate()
+        return node
 
     def on_exit(node: Any) -> None:
         node.stop()
+        node.power_down()  # zero torque (no rcl call: the executor is already shut down)
 
     def finished(node: Any) -> bool:
         return bool(node.finished and node.p["shutdown_when_done"])

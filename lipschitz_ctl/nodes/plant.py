@@ -30,6 +30,26 @@ saturated and counted. A second publisher on ``/joint_commands`` is an ERROR
 on ``/diagnostics`` and, with ``refuse_multiple_publishers``, every command is
 refused while it persists (hold, then ramp to zero).
 
+Lifecycle (a managed node, ``rclpy.lifecycle``)
+------------------------------------------------
+The plant is a lifecycle node with the standard services ``/plant/change_state``,
+``/plant/get_state`` (``lifecycle_msgs``). *configure*: the driver is
+configured and the publishers/subscriptions are created; *activate*: the
+driver is activated and the run starts — at once with ``autostart`` false
+(the in-process harness has matched the graph itself), after the start-up
+handshake below with ``autostart`` true; *deactivate*: the run ends, the
+driver is deactivated (zero torque) and commands are dropped as
+``not_running``; *cleanup*: publishers and subscriptions are destroyed, the
+driver is cleaned up; *shutdown* from any state: the same in order. A second
+activation starts a new run (new epoch, k = 0) on the driver's current state.
+The ``plant`` executable configures and activates itself unless
+``wait_for_manager`` is true (then it stays *unconfigured* until a lifecycle
+manager calls ``~/change_state``). While not active no torque is applied: the
+driver is not active (its applied effort is zero) and no sample is published.
+
+The scheduling, command acceptance, watchdog and logging are the pure
+:class:`~lipschitz_ctl.runtime.plant_loop.PlantLoop`; this node is its ROS adapter.
+
 Start-up
 --------
 With ``start_nodes`` the plant starts only once every named node is in the
@@ -44,22 +64,24 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from msg_utils.conversions import make_array, make_joint_state, read_array, sec_to_stamp_fields, stamp_to_sec
+from msg_utils.conversions import make_array, make_joint_state, read_array, sec_to_stamp_fields
 from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import CLOCK, GROUND_TRUTH, JOINT_COMMANDS, JOINT_STATES, MATCHES, ORIGIN
 
-from ..drivers.base import DriverState, JointReading, LifecycleDriver
-from ..runtime.command_policy import CommandPolicy, CommandPolicyConfig, overspeed_guard
+from ..drivers.base import DriverState, LifecycleDriver
+from ..runtime.command_policy import CommandPolicy, CommandPolicyConfig
 from ..runtime.health import ERROR, WARN, FrequencyStatus, Status
 from ..runtime.origin import new_epoch
-from ..runtime.ring import LatencyHistogram, RingTable
+from ..runtime.plant_log import KINDS, PlantLog
+from ..runtime.plant_loop import PlantLoop, PlantLoopConfig, Sample
+from ..runtime.ring import LatencyHistogram
 from .adapters import make_driver
 from .common import (
     ParamSpec,
@@ -69,6 +91,8 @@ from .common import (
 from .readiness import Report, unmatched
 from .readiness import parse as parse_matches
 from .suite_node import SuiteNode, steady_now
+
+__all__ = ["KINDS", "PLANT_PARAMS", "PlantLog", "PlantNode"]
 
 PLANT_PARAMS = (
     ParamSpec("rate_hz", 0.0, "tick rate [Hz] (0 = 1/scenario period)",
@@ -96,7 +120,10 @@ PLANT_PARAMS = (
               in_range(0.0, 86_400.0, lo_open=True), read_only=True),
     ParamSpec("shutdown_when_done", False, "end the process (exit 0) after duration_s",
               read_only=True),
-    ParamSpec("autostart", True, "start ticking by itself (the harness starts it explicitly)", read_only=True),
+    ParamSpec("autostart", True, "on activation, start once the start-up handshake is complete "
+              "(false: start at activation — the harness matches the graph itself)", read_only=True),
+    ParamSpec("wait_for_manager", False, "plant executable: stay unconfigured until a lifecycle manager calls "
+              "~/change_state (false: configure and activate at start-up)", read_only=True),
     ParamSpec("velocity_trip_rev_s", 0.0, "arm: drive velocity trip [rev/s] (0 = rated drive.max_speed_rev_s)",
               in_range(0.0, 100.0), read_only=True),
     ParamSpec("reset_drive", False, "set true to reset a latched drive fault (velocity trip)"),
@@ -111,98 +138,18 @@ PLANT_PARAMS = (
               in_range(0.0, 60.0, lo_open=True), read_only=True),
 )
 
-#: How the effort of a period was chosen (the kinds of CommandPolicy.effort()).
-KINDS = ("fresh", "late", "slew", "hold", "ramp", "zero")
-_KIND_CODE = {k: float(i) for i, k in enumerate(KINDS)}
+
+_OK = TransitionCallbackReturn.SUCCESS
+_FAIL = TransitionCallbackReturn.FAILURE
 
 
-class PlantLog:
-    """What the plant saw and did, for metrics — bounded: the last ``capacity`` samples are kept.
-
-    Samples (one row per published sample), periods (the effort applied after
-    each sample and how it was chosen) and, in real time, the wall time and
-    lateness of every tick.
-    """
-
-    def __init__(self, n_joints: int, capacity: int) -> None:
-        self.n = n_joints
-        self.capacity = int(capacity)
-        self._samples: RingTable | None = None
-        self.truth_width = 0
-        self._periods = RingTable([("commanded", n_joints), ("kind", 1)], capacity)
-        self._ticks = RingTable([("tick_wall", 1), ("lateness", 1)], capacity + 1)
-
-    def add_sample(self, stamp: float, tick: int, reading: JointReading, truth: list[float]) -> None:
-        if self._samples is None:
-            n = self.n
-            self.truth_width = len(truth)
-            self._samples = RingTable([("stamp", 1), ("tick", 1), ("t", 1), ("position", n), ("velocity", n),
-                                       ("effort", n), ("truth", len(truth))], self.capacity)
-        self._samples.append([stamp, float(tick), reading.t, *reading.position.tolist(), *reading.velocity.tolist(),
-                              *reading.effort.tolist(), *truth])
-
-    def add_period(self, effort: list[float], kind: str) -> None:
-        self._periods.append([*effort, _KIND_CODE[kind]])
-
-    def add_tick(self, wall: float, lateness: float) -> None:
-        self._ticks.append([wall, lateness])
-
-    def _col(self, name: str) -> np.ndarray:
-        if self._samples is None:
-            return np.zeros((0, self.n)) if name in ("position", "velocity", "effort") else np.zeros(0)
-        return self._samples.column(name)
-
-    @property
-    def dropped(self) -> int:
-        """Samples no longer kept (the run was longer than the capacity)."""
-        return self._samples.dropped if self._samples is not None else 0
-
-    stamp = property(lambda self: self._col("stamp"))
-    t = property(lambda self: self._col("t"))
-    position = property(lambda self: self._col("position"))
-    velocity = property(lambda self: self._col("velocity"))
-    effort = property(lambda self: self._col("effort"))
-
-    @property
-    def tick(self) -> np.ndarray:
-        return self._col("tick").astype(int)
-
-    @property
-    def truth(self) -> np.ndarray:
-        if self._samples is None or not self.truth_width:
-            return np.zeros((len(self), 0))
-        return self._samples.rows()[:, self._samples.slices["truth"]]
-
-    @property
-    def commanded(self) -> np.ndarray:
-        return self._periods.rows()[:, : self.n]
-
-    @property
-    def kind(self) -> list[str]:
-        return [KINDS[int(c)] for c in self._periods.column("kind")]
-
-    @property
-    def fresh(self) -> np.ndarray:
-        """Per period: the command computed for its sample was applied."""
-        return self._periods.column("kind") == _KIND_CODE["fresh"]
-
-    @property
-    def tick_wall(self) -> np.ndarray:
-        return self._ticks.column("tick_wall")
-
-    @property
-    def lateness(self) -> np.ndarray:
-        return self._ticks.column("lateness")
-
-    def __len__(self) -> int:
-        return len(self._samples) if self._samples is not None else 0
-
-
-class PlantNode(SuiteNode):
-    """The plant: a driver behind ROS topics (see the module docstring).
+class PlantNode(SuiteNode, LifecycleNode):
+    """The plant: a driver behind ROS topics, as a lifecycle node (see the module docstring).
 
     ``keep_log`` keeps a :class:`PlantLog` of the last ``log_capacity`` samples (the
     in-process harness reads it); the latency histogram is always kept (constant memory).
+    The node starts *unconfigured*; :meth:`trigger_configure` and :meth:`trigger_activate`
+    (or ``~/change_state``) bring it up.
     """
 
     def __init__(
@@ -215,10 +162,6 @@ class PlantNode(SuiteNode):
         log_capacity: int = 60_000,
         **kwargs: Any,
     ) -> None:
-        from rosgraph_msgs.msg import Clock as ClockMsg
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Float64MultiArray, Header
-
         super().__init__(node_name, cfg=cfg, extra_params=PLANT_PARAMS, **kwargs)
         rate = float(self.p["rate_hz"]) or 1.0 / self.dt
         self.period = 1.0 / rate
@@ -227,78 +170,82 @@ class PlantNode(SuiteNode):
         )
         self.names = self.driver.joint_names
         self.n = len(self.names)
-        self.policy = CommandPolicy(CommandPolicyConfig(
-            period=self.dt,
-            limits=tuple(float(v) for v in self.driver.limits.effort),
-            hold_s=float(self.p["command_hold_s"]),
-            ramp_s=float(self.p["command_ramp_s"]),
-            restart_ramp_s=float(self.p["restart_ramp_s"]),
-            max_age_s=float(self.p["command_max_age_s"]),
-        ))
-        self.driver.configure()
-        self.driver.activate()
-        self.pub_state = self.create_publisher(JointState, JOINT_STATES, self.qos(JOINT_STATES))
-        self.pub_origin = self.create_publisher(Header, ORIGIN, self.qos(ORIGIN))
-        self.pub_truth = self.create_publisher(Float64MultiArray, GROUND_TRUTH, self.qos(GROUND_TRUTH))
-        self.pub_clock = self.create_publisher(ClockMsg, CLOCK, self.qos(CLOCK)) if self.lockstep else None
-        self.sub_cmd = self.create_subscription(
-            Float64MultiArray, JOINT_COMMANDS, self.on_command, self.qos(JOINT_COMMANDS)
+        # validated here (a bad value is a ConfigError at construction), used at every activation
+        self.loop_cfg = PlantLoopConfig(
+            dt=self.dt,
+            period=self.period,
+            lockstep=self.lockstep,
+            policy=CommandPolicyConfig(
+                period=self.dt,
+                limits=tuple(float(v) for v in self.driver.limits.effort),
+                hold_s=float(self.p["command_hold_s"]),
+                ramp_s=float(self.p["command_ramp_s"]),
+                restart_ramp_s=float(self.p["restart_ramp_s"]),
+                max_age_s=float(self.p["command_max_age_s"]),
+            ),
+            n_ticks=round(float(self.p["duration_s"]) / self.dt) if self.p["duration_s"] else None,
+            lockstep_timeout_s=float(self.p["lockstep_timeout_s"]),
+            overspeed_fraction=float(self.p["overspeed_guard"]),
+            command_publishers=int(self.p["command_publishers"]),
+            refuse_multiple_publishers=bool(self.p["refuse_multiple_publishers"]),
+            publish_truth=bool(self.p["publish_truth"]),
         )
-        from diagnostic_msgs.msg import DiagnosticStatus
-
-        self.reported: dict[str, Report] = {}  # start-up handshake (readiness.py)
-        self.sub_matches = self.create_subscription(DiagnosticStatus, MATCHES, self._on_matches, self.qos(MATCHES))
         self.keep_log = keep_log
-        self.log = PlantLog(self.n, max(1, int(log_capacity)))
-        self.latency = LatencyHistogram()
-        self.truth_labels: tuple[str, ...] | None = None
+        self.log_capacity = max(1, int(log_capacity))
+        self.reported: dict[str, Report] = {}  # start-up handshake (readiness.py)
+        self.pub_state: Any = None
+        self.pub_origin: Any = None
+        self.pub_truth: Any = None
+        self.pub_clock: Any = None
+        self.sub_cmd: Any = None
+        self.sub_matches: Any = None
+        self._graph_timer: Any = None
+        self.loop = self._new_loop()
         self.epoch = new_epoch(self.scenario)
-        self.origin_stamp: float | None = None
-        # loop state
-        self.k = 0
-        self.n_ticks = round(float(self.p["duration_s"]) / self.dt) if self.p["duration_s"] else None
-        self.started = False
-        self.finished = False
         from rclpy.task import Future
 
-        self.done = Future()  # completed when the run's duration has elapsed
-        self.current_stamp: float | None = None
-        self._published_at: dict[float, float] = {}
-        self._published_order: deque[float] = deque()
-        self.lockstep_timeouts = 0
-        self.overspeed_cuts = 0
-        self._last_velocity: list[float] | None = None
-        self._trip = [float(v) for v in self.driver.limits.velocity]
-        self.overruns = 0
-        self.skipped_periods = 0
-        self.ticks = 0
-        self.publishers_seen = 1
-        self.multiple_publishers = False
-        self.command_rate = FrequencyStatus(
+        self.done = Future()  # completed when the run's duration has elapsed (or the run was deactivated)
+        self.command_rate = self._new_command_rate()
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer: Any = None
+        self._lock_timer: Any = None
+        self._start_timer: Any = None
+        self._activated_wall = time.monotonic()
+        self._ready_since: float | None = None
+        self._waiting_for = ""
+        self.add_on_set_parameters_callback(self._on_params)
+
+    def _new_loop(self) -> PlantLoop:
+        return PlantLoop(self.driver, self.loop_cfg, count_publishers=self._command_publisher_count,
+                         on_event=self._on_loop_event, keep_log=self.keep_log, log_capacity=self.log_capacity)
+
+    def _new_command_rate(self) -> FrequencyStatus:
+        rate = 1.0 / self.period
+        return FrequencyStatus(
             JOINT_COMMANDS,
             min_hz=0.0 if self.lockstep else 0.9 * rate,
             max_hz=math.inf if self.lockstep else 1.1 * rate,
             stale_after_s=float(self.p["input_timeout_s"]), key="command_",
         )
-        self._t0_wall: float | None = None
-        self._t0_stamp: float | None = None
-        self._last_tick_wall: float | None = None
-        self._wait_since: float | None = None
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._fault_seen = ""
-        self._timer: Any = None
-        self._created_wall = time.monotonic()
-        self._start_timer: Any = None
-        self._ready_since: float | None = None
-        self._waiting_for = ""
-        if self.p["autostart"]:
-            self._start_timer = self.create_timer(0.01, self._maybe_start, clock=self._steady)
-        self._lock_timer: Any = None
-        self._graph_timer = self.create_timer(float(self.p["graph_check_period_s"]), self._check_publishers,
-                                              clock=self._steady)
-        self.add_on_set_parameters_callback(self._on_params)
 
-    # -------------------------------------------------------------------- compatibility views
+    # -------------------------------------------------------------------- views of the loop
+    policy: CommandPolicy = property(lambda self: self.loop.policy)  # type: ignore[assignment]
+    log: PlantLog = property(lambda self: self.loop.log)  # type: ignore[assignment]
+    latency: LatencyHistogram = property(lambda self: self.loop.latency)  # type: ignore[assignment]
+    k: int = property(lambda self: self.loop.k)  # type: ignore[assignment]
+    ticks: int = property(lambda self: self.loop.ticks)  # type: ignore[assignment]
+    started: bool = property(lambda self: self.loop.started)  # type: ignore[assignment]
+    finished: bool = property(lambda self: self.loop.finished)  # type: ignore[assignment]
+    truth_labels = property(lambda self: self.loop.truth_labels)
+    origin_stamp = property(lambda self: self.loop.origin_stamp)
+    current_stamp = property(lambda self: self.loop.current_stamp)
+    lockstep_timeouts: int = property(lambda self: self.loop.lockstep_timeouts)  # type: ignore[assignment]
+    overspeed_cuts: int = property(lambda self: self.loop.overspeed_cuts)  # type: ignore[assignment]
+    overruns: int = property(lambda self: self.loop.overruns)  # type: ignore[assignment]
+    skipped_periods: int = property(lambda self: self.loop.skipped_periods)  # type: ignore[assignment]
+    publishers_seen: int = property(lambda self: self.loop.publishers_seen)  # type: ignore[assignment]
+    multiple_publishers: bool = property(lambda self: self.loop.multiple_publishers)  # type: ignore[assignment]
+
     @property
     def watchdog_trips(self) -> int:
         return self.policy.trips
@@ -310,6 +257,140 @@ class PlantNode(SuiteNode):
     @property
     def late_commands(self) -> int:
         return self.policy.late
+
+    @property
+    def lifecycle_state(self) -> str:
+        """The managed node's state label (``unconfigured``, ``inactive``, ``active``, ``finalized``)."""
+        return str(self._state_machine.current_state[1])
+
+    def _command_publisher_count(self) -> int:
+        # the graph's count, and the subscription's matched writers: DDS matches a writer before its
+        # first sample is delivered, while the graph cache is updated by another thread (measured:
+        # one spoofed command got in on the graph count alone)
+        if self.sub_cmd is None:
+            return self.count_publishers(JOINT_COMMANDS)
+        return max(self.count_publishers(JOINT_COMMANDS), self.sub_cmd.get_publisher_count())
+
+    def _on_loop_event(self, level: str, message: str) -> None:
+        log = self.get_logger()
+        {"error": log.error, "warning": log.warning}.get(level, log.info)(message)
+
+    # ------------------------------------------------------------------------ lifecycle
+    def _transition(self, what: str, action: Callable[[], TransitionCallbackReturn]) -> TransitionCallbackReturn:
+        """Run a transition; an exception is logged (rclpy would turn it into a silent ERROR)."""
+        try:
+            return action()
+        except Exception as exc:  # logged and reported as the transition's failure
+            self.get_logger().error(f"{what} failed: {type(exc).__name__}: {exc}")
+            return TransitionCallbackReturn.ERROR
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Configure the driver, create the publishers and subscriptions."""
+        return self._transition("configure", self._configure)
+
+    def _configure(self) -> TransitionCallbackReturn:
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from rosgraph_msgs.msg import Clock as ClockMsg
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray, Header
+
+        self.driver.configure()
+        self.pub_state = self.create_publisher(JointState, JOINT_STATES, self.qos(JOINT_STATES))
+        self.pub_origin = self.create_publisher(Header, ORIGIN, self.qos(ORIGIN))
+        self.pub_truth = self.create_publisher(Float64MultiArray, GROUND_TRUTH, self.qos(GROUND_TRUTH))
+        self.pub_clock = self.create_publisher(ClockMsg, CLOCK, self.qos(CLOCK)) if self.lockstep else None
+        self.sub_cmd = self.create_subscription(
+            Float64MultiArray, JOINT_COMMANDS, self.on_command, self.qos(JOINT_COMMANDS)
+        )
+        self.sub_matches = self.create_subscription(DiagnosticStatus, MATCHES, self._on_matches, self.qos(MATCHES))
+        self._graph_timer = self.create_timer(float(self.p["graph_check_period_s"]), self._check_publishers,
+                                              clock=self._steady)
+        if self.loop.started or self.loop.finished:  # configured again after a cleanup: a new run
+            self._new_run()
+        return _OK
+
+    def _new_run(self) -> None:
+        from rclpy.task import Future
+
+        self.loop = self._new_loop()
+        self.epoch = new_epoch(self.scenario)
+        self.done = Future()
+        self.command_rate = self._new_command_rate()
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Activate the driver and start the run (at once, or after the start-up handshake with ``autostart``)."""
+        return self._transition("activate", self._activate)
+
+    def _activate(self) -> TransitionCallbackReturn:
+        if self.driver.state is DriverState.ERROR:
+            self.get_logger().error(f"cannot activate: the drive is in error ({self.driver.fault}); "
+                                    "set reset_drive or clean up and configure again")
+            return _FAIL
+        self.driver.activate()
+        if self.loop.started or self.loop.finished:  # activated again after a deactivation: a new run
+            self._new_run()
+        self._activated_wall = time.monotonic()
+        self._ready_since = None
+        if self.p["autostart"]:
+            self._start_timer = self.create_timer(0.01, self._maybe_start, clock=self._steady)
+        else:
+            self.start()
+        return _OK
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """End the run and deactivate the driver: zero torque, commands dropped."""
+        return self._transition("deactivate", self._deactivate)
+
+    def _deactivate(self) -> TransitionCallbackReturn:
+        self.stop()
+        self._cancel(self._start_timer)
+        self._start_timer = None
+        self.power_down()
+        return _OK
+
+    def power_down(self) -> None:
+        """Zero torque: deactivate an active driver (applied effort 0); a driver in error applies zero already."""
+        if self.driver.state is DriverState.ACTIVE:
+            self.driver.deactivate()
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Destroy publishers and subscriptions, clean the driver up."""
+        return self._transition("cleanup", self._cleanup)
+
+    def _cleanup(self) -> TransitionCallbackReturn:
+        self._cancel(self._graph_timer)
+        if self._graph_timer is not None:
+            self.destroy_timer(self._graph_timer)
+        self._graph_timer = None
+        for attr in ("pub_state", "pub_origin", "pub_truth", "pub_clock"):
+            pub = getattr(self, attr)
+            if pub is not None:
+                self.destroy_publisher(pub)
+            setattr(self, attr, None)
+        for attr in ("sub_cmd", "sub_matches"):
+            sub = getattr(self, attr)
+            if sub is not None:
+                self.destroy_subscription(sub)
+            setattr(self, attr, None)
+        if self.driver.state is DriverState.ERROR:
+            self.get_logger().info(f"cleanup clears the drive fault: {self.driver.fault}")
+            self.driver.reset()
+        if self.driver.state is DriverState.INACTIVE:
+            self.driver.cleanup()
+        return _OK
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """From any state: end the run, zero torque, release everything."""
+        return self._transition("shutdown", self._shutdown)
+
+    def _shutdown(self) -> TransitionCallbackReturn:
+        self._deactivate()
+        return self._cleanup()
+
+    @staticmethod
+    def _cancel(tmr: Any) -> None:
+        if tmr is not None:
+            tmr.cancel()
 
     # ----------------------------------------------------------------- start / stop
     def _on_matches(self, msg: Any) -> None:
@@ -326,6 +407,8 @@ class PlantNode(SuiteNode):
         publisher matched. ``start_subscribers`` asks in addition for a number of matched
         ``/joint_states`` subscribers.
         """
+        if self.pub_state is None:
+            return False, "not configured"
         want = int(self.p["start_subscribers"])
         matched = self.pub_state.get_subscription_count()
         if matched < want:
@@ -349,7 +432,7 @@ class PlantNode(SuiteNode):
         ready, why = self.graph_ready()
         self._waiting_for = why
         now = time.monotonic()
-        timed_out = now - self._created_wall > float(self.p["startup_timeout_s"])
+        timed_out = now - self._activated_wall > float(self.p["startup_timeout_s"])
         if ready and self._ready_since is None:
             self._ready_since = now
         elif not ready:
@@ -363,229 +446,107 @@ class PlantNode(SuiteNode):
             self.start()
 
     def start(self) -> None:
-        """Publish the origin and the first sample and start ticking (idempotent)."""
-        if self.started:
+        """Publish the origin and the first sample and start ticking (idempotent).
+
+        An unconfigured or inactive node is configured and activated first (the transitions a
+        lifecycle manager would request).
+        """
+        if self.loop.started:
             return
-        self.started = True
+        if self.lifecycle_state == "unconfigured":
+            self.trigger_configure()
+        if self.lifecycle_state == "inactive":
+            self.trigger_activate()  # autostart false: the run starts inside the activation
+            if self.loop.started:
+                return
+        if self.driver.state is not DriverState.ACTIVE or self.pub_state is None:
+            raise RuntimeError(f"the plant starts only when active (lifecycle state {self.lifecycle_state}, "
+                               f"drive {self.driver.state.value})")
         if self._start_timer is not None:
             self._start_timer.cancel()
+            self._start_timer = None
         if self.lockstep:
-            self._publish_origin(0.0)
-            self._publish_sample(self.driver.read())
-            self._wait_since = time.monotonic()
+            self._publish(self.loop.start(time.perf_counter()))
             self._lock_timer = self.create_timer(
                 min(0.005, float(self.p["lockstep_timeout_s"]) / 4), self._lockstep_check, clock=self._steady
             )
         else:
+            self.loop.start(time.perf_counter())
             self._timer = self.create_timer(self.period, self._realtime_tick, clock=self._steady)
 
     def stop(self) -> None:
-        """Stop ticking; the node stays up (commands are then ignored). Idempotent."""
-        if self.finished:
-            return
-        self.finished = True
+        """Stop ticking; the node stays up (commands are then dropped). Idempotent."""
+        first = self.loop.started and not self.loop.finished
+        self.loop.stop()
         if not self.done.done():
-            self.done.set_result(self.k)
+            self.done.set_result(self.loop.k)
         for tmr in (self._timer, self._lock_timer):
-            if tmr is not None:
-                tmr.cancel()
-        if self.p["shutdown_when_done"]:
+            self._cancel(tmr)
+        self._timer = self._lock_timer = None
+        if first and self.p["shutdown_when_done"]:
             # The process ends from its spin loop (nodes/entry.py polls ``finished``); shutting the
             # context down here, inside a timer callback, raced with the rest of that spin.
-            self.get_logger().info(f"run of {self.ticks} samples done: shutting down")
+            self.get_logger().info(f"run of {self.loop.ticks} samples done: shutting down")
             self.health.publish()  # last health report
 
     # --------------------------------------------------------------------- publish
-    def _publish_origin(self, t0: float) -> None:
+    def _publish(self, sample: Sample | None) -> None:
+        """Publish ``sample`` (the clock in lockstep, the origin before the first one, truth if any)."""
+        if sample is None:
+            if self.loop.finished:
+                self.stop()
+            return
+        from rosgraph_msgs.msg import Clock as ClockMsg
         from std_msgs.msg import Header
 
-        msg = Header()
-        msg.stamp.sec, msg.stamp.nanosec = sec_to_stamp_fields(t0)
-        msg.frame_id = self.epoch
-        self.origin_stamp = stamp_to_sec(msg.stamp)
-        self.pub_origin.publish(msg)
-
-    def _stamp(self) -> float:
-        """Sampling time of sample k on the node clock.
-
-        Lockstep: the plant owns the clock, t_k = k dt. Real time: t_0 + k dt with t_0 the node
-        clock at the first tick — the instant the simulated sensor is sampled, which keeps the
-        stamps on the physics' grid even when the timer fires late or whole periods are skipped
-        (the consumers' run time stamp - t_0 is then exactly k dt).
-        """
-        if self.lockstep:
-            return self.k * self.dt
-        if self._t0_stamp is None:
-            self._t0_stamp = self.clock_now()
-            self._publish_origin(self._t0_stamp)
-        return self._t0_stamp + self.k * self.dt
-
-    def _publish_sample(self, reading: JointReading) -> None:
-        from rosgraph_msgs.msg import Clock as ClockMsg
-
-        stamp = self._stamp()
+        stamp = sample.stamp
+        if sample.origin is not None:
+            origin = Header()
+            origin.stamp.sec, origin.stamp.nanosec = sec_to_stamp_fields(sample.origin)
+            origin.frame_id = self.epoch
+            self.pub_origin.publish(origin)
         if self.pub_clock is not None:
             msg = ClockMsg()
-            sec, nsec = divmod(round(stamp * 1e9), 1_000_000_000)
-            msg.clock.sec, msg.clock.nanosec = int(sec), int(nsec)
+            msg.clock.sec, msg.clock.nanosec = sec_to_stamp_fields(stamp)
             self.pub_clock.publish(msg)
-        msg_state = make_joint_state(self.names, reading.position, reading.velocity, reading.effort, stamp)
-        # the stamp exactly as every subscriber will read it back (commands echo it)
-        stamp = stamp_to_sec(msg_state.header.stamp)  # type: ignore[attr-defined]
-        self.current_stamp = stamp
-        self.policy.sample(stamp)
-        now = time.perf_counter()
-        self._published_at[stamp] = now
-        self._published_order.append(stamp)
-        if len(self._published_order) > 256:
-            self._published_at.pop(self._published_order.popleft(), None)
+        r = sample.reading
+        msg_state = make_joint_state(self.names, r.position, r.velocity, r.effort, stamp)
+        self.loop.mark_published(stamp, time.perf_counter())
         self.pub_state.publish(msg_state)
-        truth_values: list[float] = []
-        if self.p["publish_truth"] and reading.truth:
-            if self.truth_labels is None:
-                self.truth_labels = tuple(reading.truth)
-            truth_values = [float(reading.truth[k]) for k in self.truth_labels]
-            self.pub_truth.publish(make_array(self.truth_labels, truth_values, stamp))
-        if self.keep_log:
-            self.log.add_sample(stamp, self.k, reading, truth_values)
-        self._last_velocity = reading.velocity.tolist()
-        self.ticks += 1
+        if sample.truth and self.loop.truth_labels is not None:
+            self.pub_truth.publish(make_array(self.loop.truth_labels, list(sample.truth), stamp))
 
     # --------------------------------------------------------------------- commands
     def on_command(self, msg: Any) -> None:
-        """Validate a command and offer it to the command policy (latency measured for every command)."""
+        """Validate a command and hand it to the loop (latency measured for every command)."""
         try:
             values, stamp = read_array(msg, self.names)
         except MalformedMessageError as exc:
             self.drops.drop("malformed", str(exc))
             return
-        published = self._published_at.get(stamp)
-        if published is not None:
-            self.latency.add(time.perf_counter() - published)
-        self._check_publishers()  # every command: a second publisher is refused from its first message (~4 us)
-        if self.finished:
-            self.drops.drop("not_running", f"command stamped {stamp:.6f} after the run ended")
-            return
-        why = self.policy.offer(stamp, values.tolist())
-        if why is not None:
-            self.drops.drop(why, self.policy.detail)
+        verdict = self.loop.on_command(time.perf_counter(), stamp, values.tolist())
+        if verdict.reason is not None:
+            self.drops.drop(verdict.reason, verdict.detail)
             return
         self.command_rate.tick(steady_now())
-        if self.lockstep and self.policy.fresh_pending:
-            self._lockstep_advance()
+        if verdict.sample is not None or self.loop.finished:
+            self._publish(verdict.sample)
 
     def _check_publishers(self) -> None:
         """A second publisher on the command topic: ERROR, and refuse commands while it persists (if set)."""
-        # the graph's count, and the subscription's matched writers: DDS matches a writer before its
-        # first sample is delivered, while the graph cache is updated by another thread (measured:
-        # one spoofed command got in on the graph count alone)
-        n = max(self.count_publishers(JOINT_COMMANDS), self.sub_cmd.get_publisher_count())
-        self.publishers_seen = n
-        expected = int(self.p["command_publishers"])
-        multiple = n > expected
-        if multiple and not self.multiple_publishers:
-            self.get_logger().error(
-                f"{n} publishers on {JOINT_COMMANDS} (expected {expected}): "
-                + ("refusing every command while they persist" if self.p["refuse_multiple_publishers"]
-                   else "commands still accepted (refuse_multiple_publishers is false)")
-            )
-        elif self.multiple_publishers and not multiple:
-            self.get_logger().info(f"{n} publisher(s) on {JOINT_COMMANDS} again: commands accepted")
-        refuse = multiple and bool(self.p["refuse_multiple_publishers"])
-        if refuse and not self.policy.refusing:
-            self.policy.cut()  # no hold, and the pending command is dropped: it may already be the intruder's
-        self.multiple_publishers = multiple
-        self.policy.refusing = refuse
+        self.loop.check_publishers()
 
-    def _guarded(self, effort: list[float]) -> list[float]:
-        """``effort`` through the overspeed guard (on the drive velocities of the last sample)."""
-        if self._last_velocity is None:
-            return effort
-        out, cut = overspeed_guard(effort, self._last_velocity, self._trip, float(self.p["overspeed_guard"]))
-        if cut:
-            self.overspeed_cuts += 1
-        return out
-
-    def _apply(self) -> np.ndarray:
-        self._check_publishers()  # once more at the tick: a command accepted in the discovery race is dropped
-        effort, kind = self.policy.effort()
-        effort = self._guarded(effort)
-        if self.keep_log:
-            self.log.add_period(effort, kind)
-        self.driver.write(effort)
-        return np.asarray(effort)
-
-    def _apply_and_read(self) -> JointReading:
-        self._apply()
-        self.k += 1
-        reading = self.driver.read()
-        if self.driver.fault and self.driver.fault != self._fault_seen:
-            self._fault_seen = self.driver.fault
-            self.get_logger().error(self.driver.fault)
-        elif not self.driver.fault:
-            self._fault_seen = ""
-        return reading
-
-    def _done(self) -> bool:
-        """True once the command for the last sample (k = N − 1, N = duration/dt) is in: stop, do not integrate."""
-        return self.n_ticks is not None and self.k + 1 >= self.n_ticks
-
-    # --------------------------------------------------------------------- lockstep
-    def _lockstep_advance(self) -> None:
-        if self.finished:
-            return
-        if self._done():
-            self._finish()
-            return
-        self._publish_sample(self._apply_and_read())
-        self._wait_since = time.monotonic()
-
+    # --------------------------------------------------------------------- ticking
     def _lockstep_check(self) -> None:
-        if self.finished or self._wait_since is None:
+        if self.loop.finished:
             return
-        if time.monotonic() - self._wait_since >= float(self.p["lockstep_timeout_s"]):
-            self.lockstep_timeouts += 1
-            self._lockstep_advance()
+        before = self.loop.lockstep_timeouts
+        sample = self.loop.lockstep_check(time.perf_counter())
+        if sample is not None or self.loop.lockstep_timeouts != before:
+            self._publish(sample)
 
-    # --------------------------------------------------------------------- realtime
     def _realtime_tick(self) -> None:
-        now = time.perf_counter()
-        if self._t0_wall is None:
-            self._t0_wall = now
-            self._publish_sample(self.driver.read())
-            self._last_tick_wall = now
-            if self.keep_log:
-                self.log.add_tick(now, 0.0)
-            return
-        lateness = now - (self._t0_wall + self.k * self.period + self.period)
-        if lateness > self.period:
-            self.overruns += 1
-        if self.keep_log:
-            self.log.add_tick(now, lateness)
-        self._last_tick_wall = now
-        # The simulated physics runs on wall time: if the timer fell behind by whole periods,
-        # integrate them too (with what the command policy applies), so that simulated time keeps
-        # up with the clock the other nodes stamp and evaluate their references with.
-        behind = int((now - self._t0_wall) / self.period + 0.5) - (self.k + 1)
-        if behind > 0 and not self._done():
-            for _ in range(behind):
-                effort, _kind = self.policy.effort()
-                self.driver.write(self._guarded(effort))
-                self.k += 1
-                self.skipped_periods += 1
-                if self._done():
-                    break
-        if self._done():
-            self._finish()
-            return
-        self._publish_sample(self._apply_and_read())
-
-    def _finish(self) -> None:
-        """Log the effort chosen for the final sample and stop; never integrate past t_final."""
-        effort, kind = self.policy.effort()
-        if self.keep_log:
-            self.log.add_period(effort, kind)
-        self.stop()
+        self._publish(self.loop.realtime_tick(time.perf_counter(), self.clock_now()))
 
     # ------------------------------------------------------------------- parameters
     def _on_params(self, params: Any) -> Any:
@@ -607,11 +568,13 @@ class PlantNode(SuiteNode):
         out = super().health_values()
         pol = self.policy
         p99 = self.latency.percentile(99)
+        applied = np.asarray(getattr(self.driver, "applied", np.zeros(self.n)), dtype=float)
         out.update(
-            ticks=self.ticks,
-            run_time_s=self.k * self.dt,
-            started=self.started,
-            waiting_for=self._waiting_for if not self.started else "",
+            lifecycle_state=self.lifecycle_state,
+            ticks=self.loop.ticks,
+            run_time_s=self.loop.run_time,
+            started=self.loop.started,
+            waiting_for=self._waiting_for if not self.loop.started else "",
             watchdog_trips=pol.trips,
             watchdog_active=pol.watchdog_active,
             fresh_commands=pol.fresh,
@@ -621,16 +584,17 @@ class PlantNode(SuiteNode):
             zero_periods=pol.zero_periods,
             slewed_periods=pol.slewed_periods,
             saturated_commands=pol.saturated,
-            overspeed_cuts=self.overspeed_cuts,
+            overspeed_cuts=self.loop.overspeed_cuts,
             refused_commands=pol.refused,
-            command_publishers=self.publishers_seen,
+            command_publishers=self.loop.publishers_seen,
             latency_p99_ms=p99 * 1e3 if p99 is not None else -1.0,
             latency_max_ms=self.latency.max * 1e3,
-            overruns=self.overruns,
-            skipped_periods=self.skipped_periods,
-            lockstep_timeouts=self.lockstep_timeouts,
+            overruns=self.loop.overruns,
+            skipped_periods=self.loop.skipped_periods,
+            lockstep_timeouts=self.loop.lockstep_timeouts,
             drive_state=self.driver.state.value,
             drive_fault=self.driver.fault,
+            applied_effort_max=float(np.max(np.abs(applied))) if applied.size else 0.0,
         )
         return out
 
@@ -638,12 +602,12 @@ class PlantNode(SuiteNode):
         out = super().health_statuses()
         if self.driver.state is DriverState.ERROR:
             out.append(Status(ERROR, self.driver.fault or "drive in error"))
-        if self.multiple_publishers:
-            out.append(Status(ERROR, f"{self.publishers_seen} publishers on {JOINT_COMMANDS} "
+        if self.loop.multiple_publishers:
+            out.append(Status(ERROR, f"{self.loop.publishers_seen} publishers on {JOINT_COMMANDS} "
                                      f"(expected {self.p['command_publishers']})"
                                      + (": commands refused" if self.policy.refusing else "")))
         if self.policy.watchdog_active:
             out.append(Status(WARN, "watchdog: no valid command, effort ramped to zero"))
-        if self.started and not self.finished:
+        if self.loop.started and not self.loop.finished:
             out.append(self.command_rate.update(steady_now()))
         return out
