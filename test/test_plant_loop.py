@@ -96,7 +96,7 @@ def test_lockstep_timeout_advances_with_the_hold_then_the_watchdog_ramps_to_zero
     assert loop.lockstep_check(10.4) is None and loop.lockstep_timeouts == 0  # not yet: 0.399 s < 0.5 s
     wall = 10.001
     samples = []
-    for i in range(40):  # the controller is gone: every period advances on the timeout
+    for _ in range(40):  # the controller is gone: every period advances on the timeout
         wall += 0.6
         samples.append(loop.lockstep_check(wall))
     assert all(x is not None for x in samples) and loop.lockstep_timeouts == 40
@@ -200,7 +200,7 @@ def test_overspeed_guard_cuts_accelerating_effort_near_the_trip():
 
 def test_the_loop_configuration_is_validated():
     pol = CommandPolicyConfig(period=DT, limits=LIMITS)
-    with pytest.raises(ConfigError, match="plant loop dt must be a finite number > 0, got 0.0"):
+    with pytest.raises(ConfigError, match=r"plant loop dt must be a finite number > 0, got 0\.0"):
         PlantLoopConfig(dt=0.0, period=DT, lockstep=True, policy=pol)
     with pytest.raises(ConfigError, match="n_ticks must be >= 1"):
         PlantLoopConfig(dt=DT, period=DT, lockstep=True, policy=pol, n_ticks=0)

@@ -272,8 +272,14 @@ class PlantNode(SuiteNode, LifecycleNode):
         return max(self.count_publishers(JOINT_COMMANDS), self.sub_cmd.get_publisher_count())
 
     def _on_loop_event(self, level: str, message: str) -> None:
+        # one call site per severity: rclpy's logger refuses a call site whose severity changes
         log = self.get_logger()
-        {"error": log.error, "warning": log.warning}.get(level, log.info)(message)
+        if level == "error":
+            log.error(message)
+        elif level == "warning":
+            log.warning(message)
+        else:
+            log.info(message)
 
     # ------------------------------------------------------------------------ lifecycle
     def _transition(self, what: str, action: Callable[[], TransitionCallbackReturn]) -> TransitionCallbackReturn:
@@ -546,7 +552,8 @@ class PlantNode(SuiteNode, LifecycleNode):
             self._publish(sample)
 
     def _realtime_tick(self) -> None:
-        self._publish(self.loop.realtime_tick(time.perf_counter(), self.clock_now()))
+        clock = self.clock_now() if self.loop.origin_stamp is None else 0.0  # the node clock: first tick only
+        self._publish(self.loop.realtime_tick(time.perf_counter(), clock))
 
     # ------------------------------------------------------------------- parameters
     def _on_params(self, params: Any) -> Any:
