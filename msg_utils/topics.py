@@ -40,3 +40,22 @@ def message_class(msgtype: str) -> type:
 
     pkg, kind, name = msgtype.split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)  # type: ignore[no-any-return]
+
+
+def subsystem_output(i: int) -> str:
+    """``/subsystem_<i>/y``: the output yᵢ of subsystem i (1-based) of a large-scale plant (Chapter 3)."""
+    return f"/subsystem_{int(i)}/y"
+
+
+def subsystem_input(i: int) -> str:
+    """``/subsystem_<i>/u``: the input uᵢ its local controller computes from yᵢ alone (3.43)."""
+    return f"/subsystem_{int(i)}/u"
+
+
+def large_scale_topic_types(n_subsystems: int) -> dict[str, str]:
+    """Topic -> type of a decentralized run with ``n_subsystems`` subsystems (what its bag holds)."""
+    out = {CLOCK: CLOCK_TYPE, ORIGIN: HEADER_TYPE, GROUND_TRUTH: ARRAY_TYPE, DIAGNOSTICS: DIAGNOSTIC_TYPE}
+    for i in range(1, int(n_subsystems) + 1):
+        out[subsystem_output(i)] = ARRAY_TYPE
+        out[subsystem_input(i)] = ARRAY_TYPE
+    return out

@@ -19,7 +19,7 @@ from .results import timing_metrics
 __all__ = ["HarnessError", "Loop", "LoopOptions", "RunRecord", "run_once", "run_scenario"]
 
 #: Default run length when ``--seconds`` is not given.
-DEFAULT_SECONDS = {"megatorque": 30.0, "flexible-link": 10.0}
+DEFAULT_SECONDS = {"megatorque": 30.0, "flexible-link": 10.0, "large-scale-are": 1.0, "large-scale-lmi": 1.0}
 
 
 @dataclass
@@ -98,9 +98,26 @@ def _flexible_link(cfg: Mapping[str, Any], opts: LoopOptions, out_dir: Path) -> 
     return result
 
 
+def _large_scale(name: str) -> Callable[[Mapping[str, Any], LoopOptions, Path], ScenarioResult]:
+    """Chapter 3 over ROS: one controller node per subsystem (harness/large_scale.py)."""
+
+    def run(cfg: Mapping[str, Any], opts: LoopOptions, out_dir: Path) -> ScenarioResult:
+        from .large_scale import run_large_scale
+
+        result: ScenarioResult = run_large_scale(
+            name, cfg, opts.mode, opts.seconds, bag_dir=opts.bag_dir if opts.record else None,
+            domain_id=opts.domain_id, out_dir=out_dir,
+        )
+        return result
+
+    return run
+
+
 _RUNNERS: dict[str, Callable[[Mapping[str, Any], LoopOptions, Path], ScenarioResult]] = {
     "megatorque": _megatorque,
     "flexible-link": _flexible_link,
+    "large-scale-are": _large_scale("large-scale-are"),
+    "large-scale-lmi": _large_scale("large-scale-lmi"),
 }
 
 

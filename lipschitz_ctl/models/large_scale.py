@@ -115,3 +115,31 @@ def lightly_damped(
         A=(companion(p1), companion(p2)), B=base.B, C=base.C, alpha=base.alpha, H=base.H,
         coupling=base.coupling, factor="one_plus_cos_half",
     )
+
+
+def replicated(plant: LargeScalePlant, copies: int) -> LargeScalePlant:
+    """``copies`` independent copies of ``plant`` side by side: N = copies·N₀ subsystems.
+
+    Copy c's subsystems read the coupling states of copy c only (hᵢ of copy c is hᵢ of ``plant``
+    on copy c's state), each Hᵢ padded with zeros to the stacked state; the bound (3.2) holds with
+    the same αᵢ. The decentralized gains of ``plant`` stabilize every copy, which makes it the
+    N = 10 benchmark of the node-per-subsystem runtime (five copies of Example 3.1).
+    """
+    if copies < 1:
+        raise ValueError(f"copies must be >= 1, got {copies}")
+    n0 = plant.offsets[-1]
+    N0 = len(plant.A)
+    n = copies * n0
+    H = []
+    coupling = []
+    for c in range(copies):
+        for i in range(N0):
+            Hi = np.zeros((plant.H[i].shape[0], n))
+            Hi[:, c * n0 : (c + 1) * n0] = plant.H[i]
+            H.append(Hi)
+            j, k = plant.coupling[i]
+            coupling.append((c * N0 + j, k))
+    return LargeScalePlant(
+        A=plant.A * copies, B=plant.B * copies, C=plant.C * copies, alpha=plant.alpha * copies,
+        H=tuple(H), coupling=tuple(coupling), factor=plant.factor,
+    )

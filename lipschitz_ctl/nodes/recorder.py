@@ -19,7 +19,7 @@ of messages (see :class:`msg_utils.bags.BagWriter`).
 from __future__ import annotations
 
 import datetime as _dt
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -63,26 +63,34 @@ def default_bag_name(prefix: str = "run") -> str:
 class RecorderNode(Node):
     """Records raw messages of the configured topics into a new bag."""
 
-    def __init__(self, *, node_name: str = "recorder", topics: Sequence[str] | None = None, **kwargs: Any) -> None:
+    def __init__(self, *, node_name: str = "recorder", topics: Sequence[str] | None = None,
+                 topic_types: Mapping[str, str] | None = None, **kwargs: Any) -> None:
+        """``topic_types`` (topic -> message type) replaces the suite's table (e.g. a decentralized run's
+        per-subsystem topics); ``topics`` selects among it (default: the ``topics`` parameter, or every
+        topic of ``topic_types`` when given)."""
         super().__init__(node_name, **kwargs)
         self.p = declare_validated(self, RECORDER_PARAMS)
-        wanted = list(topics) if topics is not None else list(self.p["topics"])
-        unknown = [t for t in wanted if t not in TOPIC_TYPES]
+        types = dict(topic_types) if topic_types is not None else TOPIC_TYPES
+        if topics is not None:
+            wanted = list(topics)
+        else:
+            wanted = list(types) if topic_types is not None else list(self.p["topics"])
+        unknown = [t for t in wanted if t not in types]
         if unknown:
             from ..errors import ConfigError
 
-            raise ConfigError(f"recorder: unknown topics {unknown}; known {list(TOPIC_TYPES)}")
+            raise ConfigError(f"recorder: unknown topics {unknown}; known {list(types)}")
         mode = self.p["mode"]
         name = self.p["bag_name"] or default_bag_name()
         self.path = Path(self.p["bag_dir"]) / name
         qos = {t: topic_qos(t, mode, depth=RECORDER_DEPTH) for t in wanted}
         age = float(self.p["chunk_flush_s"])
         self.writer = BagWriter(
-            self.path, {t: (TOPIC_TYPES[t], qos[t]) for t in wanted},
+            self.path, {t: (types[t], qos[t]) for t in wanted},
             chunk_bytes=int(self.p["chunk_bytes"]), chunk_age_s=age,
         ).open()
         self.subs = [
-            self.create_subscription(message_class(TOPIC_TYPES[t]), t, self._writer_for(t), qos[t], raw=True)
+            self.create_subscription(message_class(types[t]), t, self._writer_for(t), qos[t], raw=True)
             for t in wanted
         ]
         self.matches = MatchReporter(self)  # the plant's start-up waits for this (start_nodes)

@@ -29,7 +29,7 @@ from ..errors import ConfigError, LipschitzCtlError
 from ..integrators import rk4_step
 from ..models.large_scale import LargeScalePlant, example_3_1, lightly_damped
 from . import plotting
-from .base import Comparison, Scenario, ScenarioResult
+from .base import Comparison, Scenario, ScenarioResult, ros_run
 
 if TYPE_CHECKING:
     from ..design.decentralized.lmi_route import LmiOptions
@@ -251,6 +251,25 @@ def trace_metrics(tr: Trace) -> dict[str, Any]:
         "converged": bool(not tr.diverged and nx[-1] < 1e-2 * nx[0]),
         "diverged": bool(tr.diverged or nx[-1] > nx[0]),
     }
+
+
+def decentralized_gains(cfg: Mapping[str, Any], route: str) -> tuple[LargeScalePlant, list[FloatArray],
+                                                                       list[FloatArray]]:
+    """Example 3.1's plant and the per-subsystem gains Kᵢ (3.43), Lᵢ (3.44) of ``route`` (``are`` or ``lmi``).
+
+    The gains the offline ``simulate`` of ``large-scale-<route>`` runs with (ARE: the amplified Lᵢ).
+    """
+    if route == "are":
+        plant, _system, d = _are_design(cfg)
+        return plant, [s.K for s in d.subsystems], [s.L for s in d.subsystems]
+    if route == "lmi":
+        plant = plant_from_config(cfg, variant="example")
+        _system, dl = _lmi_design(cfg, plant)
+        ns = list(plant.sizes)
+        ms = [b.shape[1] for b in plant.B]
+        ps = [c.shape[0] for c in plant.C]
+        return (plant, split_block_diag(dl.K_D, ms, ns, name="K_D"), split_block_diag(dl.L_D, ns, ps, name="L_D"))
+    raise ConfigError(f"decentralized route must be 'are' or 'lmi', got {route!r}")
 
 
 # ------------------------------------------------------------------- figures
@@ -642,6 +661,7 @@ SCENARIOS = [
         section="Example 3.1 (Sec. 3.4.2)",
         design=design_large_scale_are,
         simulate=simulate_large_scale_are,
+        run=ros_run("large-scale-are"),
     ),
     Scenario(
         name="large-scale-lmi",
@@ -649,6 +669,7 @@ SCENARIOS = [
         section="Example 3.1 (Sec. 3.4.1)",
         design=design_large_scale_lmi,
         simulate=simulate_large_scale_lmi,
+        run=ros_run("large-scale-lmi"),
     ),
     Scenario(
         name="large-scale-diverging",
