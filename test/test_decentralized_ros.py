@@ -89,3 +89,20 @@ def test_ten_subsystems_run_in_lockstep_one_node_and_one_status_each():
     assert subs == [{f"/subsystem_{i}/y"} for i in range(1, 11)]
     # five uncoupled copies of Example 3.1 from the same x(0): every copy follows the same trajectory
     np.testing.assert_allclose(tr.x[:, 5:10], tr.x[:, 0:5], rtol=1e-12, atol=1e-12)
+
+
+def test_cli_run_large_scale_are_lockstep_json(tmp_path, capfd):
+    import json
+    from pathlib import Path
+
+    from lipschitz_ctl import cli
+
+    rc = cli.main(["run", "large-scale-are", "--mode", "lockstep", "--seconds", "0.05", "--json",
+                   "--bag", str(tmp_path / "bags"), "--out", str(tmp_path / "out")])
+    assert rc == 0
+    m = json.loads(capfd.readouterr().out)
+    assert m["equals_offline"] is True and m["max_abs_diff_x_vs_offline"] == 0.0
+    assert m["controller_nodes"] == ["controller_1", "controller_2"] and m["samples"] == 51
+    assert m["fresh_commands"] == 51 and m["missed_ticks"] == 0 and m["lockstep_timeouts"] == 0
+    assert set(m["closed_loop"]) >= {"final_norm_x", "peak_norm_x", "peak_abs_u"}
+    assert (Path(m["bag"]) / "metadata.yaml").is_file()
