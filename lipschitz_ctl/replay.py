@@ -179,7 +179,10 @@ def replay_offline(
     from .config import load_scenario_config
     from .nodes.adapters import wiring
     from .nodes.common import time_of
+    from .replay_decentralized import ROUTES, is_decentralized_bag, replay_decentralized
 
+    if scenario in ROUTES or (scenario is None and is_decentralized_bag(bag)):  # Chapter 3: per-subsystem topics
+        return replay_decentralized(bag, scenario=scenario, cfg=cfg, recover=recover)
     t_load = time.perf_counter()
     # /clock only tells lockstep from real time: an intact bag's metadata counts it, so it is not read
     rec = bags.read_raw(bag, [JOINT_STATES, GROUND_TRUTH, ESTIMATE, OBSERVER_STATE], recover=recover)

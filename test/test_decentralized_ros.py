@@ -105,4 +105,11 @@ def test_cli_run_large_scale_are_lockstep_json(tmp_path, capfd):
     assert m["controller_nodes"] == ["controller_1", "controller_2"] and m["samples"] == 51
     assert m["fresh_commands"] == 51 and m["missed_ticks"] == 0 and m["lockstep_timeouts"] == 0
     assert set(m["closed_loop"]) >= {"final_norm_x", "peak_norm_x", "peak_abs_u"}
-    assert (Path(m["bag"]) / "metadata.yaml").is_file()
+    assert (Path(m["bag"]) / "metadata.yaml").is_file() and Path(m["bag"]).name.startswith("large-scale-are-lockstep")
+    # replay: every controller over its recorded outputs reproduces its recorded inputs exactly
+    rc = cli.main(["replay", m["bag"], "--json"])
+    assert rc == 0
+    r = json.loads(capfd.readouterr().out)
+    assert r["scenario"] == "large-scale-are" and r["mode"] == "lockstep" and r["subsystems"] == 2
+    assert r["identical"] is True
+    assert [(p["replayed"], p["matched"], p["max_abs_diff"]) for p in r["inputs_vs_live"]] == [(51, 51, 0.0)] * 2

@@ -52,6 +52,7 @@ class DecentralizedOptions:
     wall_timeout_s: float | None = None
     lockstep_timeout_s: float = 0.5
     diagnostics_period_s: float = 1.0
+    scenario: str = "large-scale"
 
 
 class DecentralizedLoop:
@@ -101,7 +102,8 @@ class DecentralizedLoop:
             driver = LargeScaleDriver(pm.A, pm.B, pm.C, pm.interconnection(), pm.x0(o.x0), o.dt)
             self.plant = LargeScalePlantNode(
                 driver=driver, mode=o.mode, n_ticks=self.steps + 1, lockstep_timeout_s=o.lockstep_timeout_s,
-                log_capacity=self.steps + 2, diagnostics_period_s=o.diagnostics_period_s, context=self.context,
+                log_capacity=self.steps + 2, diagnostics_period_s=o.diagnostics_period_s, scenario=o.scenario,
+                context=self.context,
             )
             self.nodes["large_scale_plant"] = self.plant
             self._transition("configure")
@@ -118,7 +120,7 @@ class DecentralizedLoop:
 
                 from ..nodes.recorder import RecorderNode, default_bag_name
 
-                name = o.bag_name or default_bag_name(f"large-scale-{o.mode}")
+                name = o.bag_name or default_bag_name(f"{o.scenario}-{o.mode}")
                 rec = RecorderNode(context=self.context, topic_types=large_scale_topic_types(self.N),
                                    parameter_overrides=[*sim_time, Parameter("mode", value=o.mode),
                                                         Parameter("bag_dir", value=str(o.bag_dir)),
@@ -268,7 +270,7 @@ def run_large_scale(name: str, cfg: Mapping[str, Any], mode: str, seconds: float
     opts = DecentralizedOptions(
         mode=mode, seconds=float(seconds), dt=float(get(cfg, "sim.dt")), x0=float(get(cfg, "plant.x0")),
         xhat0=float(get(cfg, "plant.xhat0")), record=bag_dir is not None,
-        bag_dir=Path(bag_dir) if bag_dir is not None else Path("bags"), domain_id=domain_id,
+        bag_dir=Path(bag_dir) if bag_dir is not None else Path("bags"), domain_id=domain_id, scenario=name,
     )
     with DecentralizedLoop(plant, K, L, opts) as loop:
         loop.run()

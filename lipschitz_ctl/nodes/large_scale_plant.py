@@ -58,6 +58,8 @@ class LargeScalePlantNode(LifecycleNode):
         The command policy's timing (as the ``plant`` node's parameters).
     keep_log, log_capacity
         Keep the run's :class:`~lipschitz_ctl.runtime.plant_log.PlantLog`.
+    scenario
+        Prefix of the epoch id published on ``/plant/origin``.
     kwargs
         Passed to ``rclpy.lifecycle.LifecycleNode`` (``context``, ``parameter_overrides``).
     """
@@ -65,7 +67,7 @@ class LargeScalePlantNode(LifecycleNode):
     def __init__(self, *, driver: LargeScaleDriver, mode: str = "lockstep", n_ticks: int | None = None,
                  lockstep_timeout_s: float = 0.5, hold_s: float = 0.02, ramp_s: float = 0.05,
                  restart_ramp_s: float = 0.1, max_age_s: float = 0.02, keep_log: bool = True,
-                 log_capacity: int = 60_000, diagnostics_period_s: float = 1.0,
+                 log_capacity: int = 60_000, diagnostics_period_s: float = 1.0, scenario: str = "large-scale",
                  node_name: str = "large_scale_plant", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         self.driver = driver
@@ -84,7 +86,7 @@ class LargeScalePlantNode(LifecycleNode):
         self.keep_log = keep_log
         self.log_capacity = log_capacity
         self.loop = self._new_loop()
-        self.epoch = new_epoch("large-scale")
+        self.epoch = new_epoch(scenario)  # the bag's /plant/origin tells replay which scenario it was
         self.drops = DropCounter(self.get_logger())
         self._drop_window = DropWindow()
         self.health = Health(self, self.health_values, self.health_status, period_s=diagnostics_period_s,
