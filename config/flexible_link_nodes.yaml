@@ -20,6 +20,7 @@ plant:
     start_nodes: [observer, controller]  # start once these are up with all their inputs
     start_delay_s: 0.3
     startup_timeout_s: 10.0
+    wait_for_manager: false     # true: stay unconfigured until a lifecycle manager calls /plant/change_state
 observer:
   ros__parameters:
     stale_after_s: 0.1          # real time: drop joint states older than this [s]

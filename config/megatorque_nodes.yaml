@@ -21,6 +21,7 @@ plant:
     start_nodes: [observer, estimator, controller]  # start once these are up with all their inputs
     start_delay_s: 0.3          # ... and give the last DDS matches this long
     startup_timeout_s: 10.0
+    wait_for_manager: false     # true: stay unconfigured until a lifecycle manager calls /plant/change_state
     # Drive velocity trip. The rated maximum is 3 rev/s (18.85 rad/s), but the thesis's own
     # experiment spins the elbow at "around 20 rad/s" with 4 N m (3.2 rev/s; our simulation peaks
     # at ~19 rad/s), so a trip at exactly 3 rev/s stops the Sec. 5.2.3 run after ~7 s. Decision: the
