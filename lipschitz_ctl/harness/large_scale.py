@@ -239,8 +239,16 @@ class DecentralizedLoop:
         t = np.asarray(lg.tick, dtype=float) * self.opts.dt
         x = np.asarray(lg.truth, dtype=float)
         u = np.asarray(lg.commanded, dtype=float)
-        k = min(len(t), len(u), *(len(c.xhat_log) for c in self.controllers))
-        xhat = np.hstack([np.asarray(c.xhat_log[:k]) for c in self.controllers])
+        k = min(len(t), len(u))
+        stamps = lg.stamp.tolist()[:k]
+        # x̂ᵢ of the sample each controller answered, matched by stamp (real time: a controller may have
+        # missed a sample — NaN there); in lockstep every controller answers every sample
+        cols = []
+        for c in self.controllers:
+            by_stamp = dict(zip(c.stamps, c.xhat_log, strict=True))
+            nan = np.full(c.local.n, np.nan)
+            cols.append(np.array([by_stamp.get(s, nan) for s in stamps]).reshape(k, c.local.n))
+        xhat = np.hstack(cols)
         return Trace(t[:k], x[:k], xhat, u[:k], diverged=False)
 
     def cycles_per_s(self) -> float:
