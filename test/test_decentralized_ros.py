@@ -113,3 +113,29 @@ def test_cli_run_large_scale_are_lockstep_json(tmp_path, capfd):
     assert r["scenario"] == "large-scale-are" and r["mode"] == "lockstep" and r["subsystems"] == 2
     assert r["identical"] is True
     assert [(p["replayed"], p["matched"], p["max_abs_diff"]) for p in r["inputs_vs_live"]] == [(51, 51, 0.0)] * 2
+
+
+def test_a_silent_subsystem_controller_trips_the_plants_watchdog_for_the_whole_sample():
+    cfg = load_scenario_config("large-scale-are")
+    plant, K, L = decentralized_gains(cfg, "are")
+    # a short lockstep timeout makes the outage quick; hold 20 periods, ramp 50 (dt = 1 ms)
+    opts = DecentralizedOptions(seconds=0.5, dt=float(cfg["sim"]["dt"]), x0=5.0, xhat0=0.0, lockstep_timeout_s=0.01)
+    with DecentralizedLoop(plant, K, L, opts) as loop:
+        loop.wait_matched()
+        loop._transition("activate")
+        pl = loop.plant
+        loop.spin_until(lambda: pl.loop.ticks >= 50, 30.0, "50 samples")
+        loop.executor.remove_node(loop.controllers[1])  # controller_2 stops answering
+        gone = pl.loop.ticks
+        loop.spin_until(lambda: pl.loop.ticks >= gone + 100, 60.0, "100 samples without controller_2")
+        assert pl.loop.policy.watchdog_active and pl.loop.lockstep_timeouts >= 99
+        # a loaded machine may let the 10-ms timeout expire once with both controllers there: the outage is
+        # judged from the first run of 20 holds after the removal (as in the Megatorque watchdog test)
+        kinds = pl.loop.log.kind[gone - 12:gone + 100]
+        u = pl.loop.log.commanded[gone - 12:gone + 100]
+        n_fresh_1 = loop.controllers[0].published
+        assert n_fresh_1 >= gone + 99  # controller_1 kept answering: its inputs alone never complete a sample
+        assert pl.drops.counts.get("stale", 0) == 0
+    i0 = next(i for i in range(1, len(kinds)) if kinds[i:i + 20] == ["hold"] * 20)
+    assert kinds[i0:i0 + 20] == ["hold"] * 20 and kinds[i0 + 20:i0 + 69] == ["ramp"] * 49
+    assert np.all(u[i0:i0 + 20] == u[i0 - 1]) and np.all(u[i0 + 70:] == 0.0)  # both inputs held, then zero
