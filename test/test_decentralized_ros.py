@@ -118,7 +118,7 @@ def test_cli_run_large_scale_are_lockstep_json(tmp_path, capfd):
 def test_a_silent_subsystem_controller_trips_the_plants_watchdog_for_the_whole_sample():
     cfg = load_scenario_config("large-scale-are")
     plant, K, L = decentralized_gains(cfg, "are")
-    # a short lockstep timeout makes the outage quick; hold 20 periods, ramp 50 (dt = 1 ms)
+    # a short lockstep timeout makes the outage quick; hold 20 ms = 20 periods, ramp 50 ms (dt = 1 ms)
     opts = DecentralizedOptions(seconds=0.5, dt=float(cfg["sim"]["dt"]), x0=5.0, xhat0=0.0, lockstep_timeout_s=0.01)
     with DecentralizedLoop(plant, K, L, opts) as loop:
         loop.wait_matched()
