@@ -210,3 +210,11 @@ def test_the_loop_configuration_is_validated():
     cfg = PlantLoopConfig(dt=DT, period=DT, lockstep=True, policy=CommandPolicyConfig(period=DT, limits=(1.0,)))
     with pytest.raises(ConfigError, match="1 effort limits, the driver 2 joints"):
         PlantLoop(drv, cfg)
+
+
+def test_the_lockstep_timeout_counts_from_the_end_of_the_publication():
+    loop, _ = make(lockstep_timeout_s=0.5)
+    s = loop.start(wall=0.0)
+    loop.mark_published(s.stamp, 0.1, sent=0.3)  # publishing took 0.2 s
+    assert loop.lockstep_check(0.75) is None  # 0.45 s after the publication ended
+    assert loop.lockstep_check(0.8) is not None and loop.lockstep_timeouts == 1

@@ -244,14 +244,15 @@ class LargeScalePlantNode(LifecycleNode):
             msg.clock.sec, msg.clock.nanosec = sec_to_stamp_fields(stamp)
             self.pub_clock.publish(msg)
         y = sample.reading.position
+        published = time.perf_counter()
         j = 0
         for i, pub in enumerate(self.pub_y):
             width = len(self.y_labels[i])
             pub.publish(make_array(self.y_labels[i], y[j : j + width], stamp))
             j += width
-        self.loop.mark_published(stamp, time.perf_counter())
         if sample.truth and self.loop.truth_labels is not None:
             self.pub_truth.publish(make_array(self.loop.truth_labels, list(sample.truth), stamp))
+        self.loop.mark_published(stamp, published, sent=time.perf_counter())
 
     # ---------------------------------------------------------------------------- health
     def health_values(self) -> dict[str, Any]:

@@ -517,10 +517,12 @@ class PlantNode(SuiteNode, LifecycleNode):
             self.pub_clock.publish(msg)
         r = sample.reading
         msg_state = make_joint_state(self.names, r.position, r.velocity, r.effort, stamp)
-        self.loop.mark_published(stamp, time.perf_counter())
+        published = time.perf_counter()
         self.pub_state.publish(msg_state)
         if sample.truth and self.loop.truth_labels is not None:
             self.pub_truth.publish(make_array(self.loop.truth_labels, list(sample.truth), stamp))
+        # latency from the publication; the lockstep timeout from the end of it
+        self.loop.mark_published(stamp, published, sent=time.perf_counter())
 
     # --------------------------------------------------------------------- commands
     def on_command(self, msg: Any) -> None:

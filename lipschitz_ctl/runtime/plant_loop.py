@@ -258,8 +258,11 @@ class PlantLoop:
         self.ticks += 1
         return Sample(self.k, stamp, reading, truth, origin)
 
-    def mark_published(self, stamp: float, wall: float) -> None:
-        """The sample stamped ``stamp`` went out at wall time ``wall`` (command latency is measured from it)."""
+    def mark_published(self, stamp: float, wall: float, *, sent: float | None = None) -> None:
+        """The sample stamped ``stamp`` went out at wall time ``wall`` (command latency is measured from it);
+        ``sent``: when its messages were all published (lockstep: the timeout counts from then, default ``wall``)."""
+        if self.cfg.lockstep and stamp == self.current_stamp:
+            self._wait_since = wall if sent is None else sent
         self._published_at[stamp] = wall
         self._published_order.append(stamp)
         if len(self._published_order) > _STAMP_MEMORY:
