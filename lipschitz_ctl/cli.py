@@ -34,6 +34,7 @@ Handler = Callable[[argparse.Namespace], int]
 #: Modules that each add one subcommand through ``add_command(subparsers)``.
 EXTRA_COMMAND_MODULES = (
     "lipschitz_ctl.replay", "lipschitz_ctl.report", "lipschitz_ctl.bench", "lipschitz_ctl.certify",
+    "lipschitz_ctl.baginfo",
 )
 
 

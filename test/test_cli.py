@@ -76,7 +76,7 @@ def test_infeasible_lmi_design_is_one_line_error(capsys: pytest.CaptureFixture[s
     assert err.count("\n") == 1 and "solver status" in err and "Traceback" not in err
 
 
-@pytest.mark.parametrize("command", ["list", "design", "simulate", "run", "replay", "report", "bench"])
+@pytest.mark.parametrize("command", ["list", "design", "simulate", "run", "replay", "report", "bench", "bag"])
 def test_every_subcommand_has_help_with_examples(command: str, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as ei:
         main([command, "--help"])
