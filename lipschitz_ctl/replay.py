@@ -387,11 +387,14 @@ def publish_bag(
 
 # -------------------------------------------------------------------------------- CLI
 def cmd_replay(args: argparse.Namespace) -> int:
+    from . import replay_mapped
     from .config import load_scenario_config
     from .scenarios.base import dumps
 
     if args.publish:
         result = publish_bag(args.bag, rate=args.rate, recover=args.recover, wait_subscribers=args.wait_subscribers)
+    elif replay_mapped.wanted(args):  # a foreign bag (joint / topic mapping) or --out
+        result = replay_mapped.run_from_args(args)
     else:
         cfg = None
         if args.config is not None or args.scenario:
@@ -422,7 +425,9 @@ def add_command(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n  lipschitz-ctl replay bags/megatorque-lockstep-... --json\n"
         "  lipschitz-ctl replay bags/run --publish --rate 1\n"
-        "  lipschitz-ctl replay bags/cut-bag --recover",
+        "  lipschitz-ctl replay bags/cut-bag --recover\n"
+        "  lipschitz-ctl replay my_arm_bag --method gradient --joints base_joint,elbow_joint \\\n"
+        "      --commands-topic /effort_controller/commands --out out/my_arm",
     )
     p.add_argument("bag", type=Path, help="bag directory (metadata.yaml + .mcap) or the .mcap file")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -435,4 +440,7 @@ def add_command(subparsers: Any) -> None:
     p.add_argument("--config", type=Path, default=None, help="scenario YAML (with --scenario)")
     p.add_argument("--method", choices=["adaptive", "ls", "gradient"], default="adaptive",
                    help="the estimator node's method the bag was recorded with (default adaptive)")
+    from .replay_mapped import add_arguments
+
+    add_arguments(p)
     p.set_defaults(func=cmd_replay)

@@ -12,7 +12,7 @@ publish it:
 
 * ``/joint_states`` (``sensor_msgs/JointState``): names ``joint_names``
   (default ``elbow_joint, base_joint``: not the controller's order), the header
-  stamped with wall-clock-like times from ``epoch_s``, ``effort`` = the torque
+  stamped with wall-clock-like times from ``epoch_ns``, ``effort`` = the torque
   applied over the period that ended at the sample (empty with
   ``effort_in_states=False``);
 * ``/effort_controller/commands`` (``std_msgs/Float64MultiArray``): the command
@@ -26,7 +26,7 @@ saved as ``.npz`` beside the bag) for the tests to judge against.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,11 +55,13 @@ class ForeignBagSpec:
     kp: float = 1225.0  # 1/s^2 (35^2)
     kd: float = 70.0  # 1/s
     inertia_nominal: float = 3.4  # kg m^2 the PD is scaled with
-    epoch_s: float = 1_766_000_000.25  # first header stamp
+    epoch_ns: int = 1_766_000_000_250_000_000  # first header stamp [ns]
     command_latency_s: float = 0.0003
     effort_in_states: bool = True
     #: Sample indices not recorded (a gap in /joint_states and /commands).
     drop_samples: Sequence[int] = field(default_factory=tuple)
+    #: Sample index -> ns added to its header stamp (to write a bag with stamps out of order).
+    stamp_shift_ns: Mapping[int, int] = field(default_factory=dict)
 
 
 @dataclass
@@ -112,7 +114,7 @@ def write_foreign_bag(path: Path | str, spec: ForeignBagSpec | None = None) -> F
     drop = set(int(i) for i in spec.drop_samples)
     rows: dict[str, list[Any]] = {k: [] for k in ("t", "stamp", "q", "qd", "q_meas", "qd_meas", "tau", "I", "d")}
     tau_prev = np.zeros(2)
-    epoch_ns = round(spec.epoch_s * 1e9)
+    epoch_ns = int(spec.epoch_ns)
     with Writer(Path(path), version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         c_js = writer.add_connection(JOINT_STATES_TOPIC, js_type, typestore=store)
         c_cmd = writer.add_connection(COMMANDS_TOPIC, arr_type, typestore=store)
@@ -128,8 +130,9 @@ def write_foreign_bag(path: Path | str, spec: ForeignBagSpec | None = None) -> F
             tau1 = spec.inertia_nominal * (ad - spec.kp * (q_m[0] - qd) - spec.kd * (v_m[0] - vd))
             tau = np.array([tau1, _elbow(spec, t)])
             if k not in drop:
+                hdr_ns = stamp_ns + int(spec.stamp_shift_ns.get(k, 0))
                 msg = JointState(
-                    header=Header(stamp=Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000),
+                    header=Header(stamp=Time(sec=hdr_ns // 1_000_000_000, nanosec=hdr_ns % 1_000_000_000),
                                   frame_id=""),
                     name=list(spec.joint_names),
                     position=np.array([q_m[i] for i in order_states]),
@@ -141,7 +144,7 @@ def write_foreign_bag(path: Path | str, spec: ForeignBagSpec | None = None) -> F
                 cmd = Array(layout=Layout(dim=[], data_offset=0), data=np.array([tau[i] for i in order_cmd]))
                 writer.write(c_cmd, stamp_ns + round(spec.command_latency_s * 1e9), store.serialize_cdr(cmd, arr_type))
                 rows["t"].append(t)
-                rows["stamp"].append(stamp_ns * 1e-9)
+                rows["stamp"].append(hdr_ns)
                 rows["q"].append(truth["q"])
                 rows["qd"].append(truth["qd"])
                 rows["q_meas"].append(q_m)
@@ -151,6 +154,8 @@ def write_foreign_bag(path: Path | str, spec: ForeignBagSpec | None = None) -> F
                 rows["d"].append(truth["d"])  # (5.104) with the elbow torque of the period just ended
             sim.step(tau, spec.dt)
             tau_prev = sim.truth()["tau_applied"]
+    ns = np.asarray(rows.pop("stamp"), dtype=np.int64)
     arr = {k: np.asarray(v, dtype=float) for k, v in rows.items()}
-    arr["t"] = arr["stamp"] - arr["stamp"][0]
+    arr["t"] = (ns - ns[0]).astype(np.float64) * 1e-9  # exact to the ns, as the replay computes it
+    arr["stamp"] = ns.astype(np.float64) * 1e-9
     return ForeignBagTruth(**arr)
