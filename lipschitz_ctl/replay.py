@@ -311,16 +311,29 @@ def _player_qos(topic: str) -> Any:
 
 def publish_bag(
     bag: Path | str, *, rate: float = 1.0, recover: bool = False, domain_id: int | None = None,
-    wait_subscribers: int = 0, match_timeout_s: float = 10.0,
+    wait_subscribers: int = 0, match_timeout_s: float = 10.0, ack_window: int = 0, ack_timeout_s: float = 10.0,
 ) -> dict[str, Any]:
     """Play every recorded message onto its topic at ``rate`` × the recorded pace, with ``/clock``.
 
     ``/clock`` is published from the recorded timestamps each time they
     advance (the recorded ``/clock``, if any, is replaced by it). With
     ``wait_subscribers`` it first waits (at most ``match_timeout_s``) until every
-    topic has that many subscribers. Returns the achieved message rate next to
-    the bag's.
+    topic has that many subscribers. Every topic whose message type is importable
+    is played (also topics of bags this project did not write).
+
+    Flow control: the writers are reliable and keep all; after ``ack_window``
+    messages on a topic the player blocks until the matched reliable subscribers
+    acknowledged them (``Publisher.wait_for_all_acked``, at most ``ack_timeout_s``
+    each), so it is never more than ``ack_window`` messages per topic ahead of its
+    slowest reliable subscriber, whatever the load (a subscriber that keeps all,
+    or keeps at least ``ack_window``, then receives every message in order).
+    ``ack_window`` 0 (the default here; the command line uses 100) disables the
+    blocking: the keep-all writers alone then make publish() wait only when Fast DDS's
+    history limit is reached. The acknowledgements take a heartbeat period
+    (:mod:`lipschitz_ctl.bag_player_dds` shortens it for a fresh process). Returns the achieved message rate next
+    to the bag's, the acknowledgement waits and the topics that never matched.
     """
+    from rclpy.duration import Duration
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -330,29 +343,43 @@ def publish_bag(
 
     if not rate > 0:
         raise ConfigError(f"--rate must be > 0, got {rate}")
+    if not (isinstance(ack_window, int) and ack_window >= 0):
+        raise ConfigError(f"--ack-window must be an integer >= 0, got {ack_window!r}")
     rec = bags.read_raw(bag, None, recover=recover)
-    msgs = [m for m in rec.messages if m.topic != CLOCK and m.topic in TOPIC_TYPES]
+    classes: dict[str, Any] = {}
+    skipped: dict[str, str] = {}
+    for m in rec.messages:
+        if m.topic == CLOCK or m.topic in classes or m.topic in skipped:
+            continue
+        try:
+            classes[m.topic] = message_class(TOPIC_TYPES.get(m.topic, m.msgtype))
+        except (ImportError, AttributeError, ValueError):
+            skipped[m.topic] = m.msgtype
+    msgs = [m for m in rec.messages if m.topic in classes]
     if not msgs:
-        raise BagError(f"bag {bag} has no messages to publish")
+        raise BagError(f"bag {bag} has no messages to publish (types not importable: {skipped})")
+    ack_timeout = Duration(nanoseconds=int(ack_timeout_s * 1e9))
     with ros_context(domain_id) as ctx:
         node = Node("bag_player", context=ctx)
         try:
-            # Reliable + keep-all: a subscriber that falls behind makes publish() wait (flow control)
-            # instead of the writer's keep-last history overwriting what it has not acknowledged yet
-            # (with keep-last 20, a loaded machine lost 32 of 500 joint states to a reliable subscriber).
-            pubs = {t: node.create_publisher(message_class(TOPIC_TYPES[t]), t, _player_qos(t))
-                    for t in {m.topic for m in msgs}}
+            # Reliable + keep-all writers, and at most ack_window unacknowledged messages per topic: a slow
+            # or starved subscriber makes the player wait instead of losing messages (with keep-last 20 and
+            # no window, a loaded machine lost 32 of 500 joint states to a reliable subscriber).
+            pubs = {t: node.create_publisher(classes[t], t, _player_qos(t)) for t in classes}
             clock = node.create_publisher(ClockMsg, CLOCK, _player_qos(CLOCK))
             deadline = time.monotonic() + match_timeout_s
             while wait_subscribers and time.monotonic() < deadline and any(
                 p.get_subscription_count() < wait_subscribers for p in (*pubs.values(), clock)
             ):
                 time.sleep(0.01)
+            unmatched = sorted(t for t, p in pubs.items() if p.get_subscription_count() < wait_subscribers)
             t_bag0 = msgs[0].timestamp_ns
             wall0 = time.perf_counter()
             last_clock = -1
             cmsg = ClockMsg()
             lag_max = 0.0
+            in_flight = dict.fromkeys(pubs, 0)
+            ack_waits = ack_timeouts = 0
             for m in msgs:
                 target = wall0 + (m.timestamp_ns - t_bag0) * 1e-9 / rate
                 now = time.perf_counter()
@@ -365,23 +392,32 @@ def publish_bag(
                     clock.publish(cmsg)
                     last_clock = m.timestamp_ns
                 pubs[m.topic].publish(m.data)
+                in_flight[m.topic] += 1
+                if ack_window and in_flight[m.topic] >= ack_window:
+                    ack_waits += 1
+                    ack_timeouts += int(not pubs[m.topic].wait_for_all_acked(ack_timeout))
+                    in_flight[m.topic] = 0
             wall = time.perf_counter() - wall0
-            from rclpy.duration import Duration
-
             for pub in (*pubs.values(), clock):  # reliable: let subscribers receive the tail
-                pub.wait_for_all_acked(Duration(seconds=5))
+                ack_timeouts += int(not pub.wait_for_all_acked(ack_timeout))
         finally:
             node.destroy_node()
     span = (msgs[-1].timestamp_ns - t_bag0) * 1e-9
     return {
         "bag": str(bag),
         "messages": len(msgs),
+        "topics": sorted(classes),
+        "skipped_topics": skipped,
+        "unmatched_topics": unmatched,
         "bag_span_s": span,
         "bag_message_rate_hz": len(msgs) / span if span > 0 else None,
         "wall_s": wall,
         "published_rate_hz": len(msgs) / wall if wall > 0 else None,
         "rate_factor": rate,
         "max_lag_ms": lag_max * 1e3,
+        "ack_window": ack_window,
+        "ack_waits": ack_waits,
+        "ack_timeouts": ack_timeouts,
     }
 
 
@@ -392,7 +428,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from .scenarios.base import dumps
 
     if args.publish:
-        result = publish_bag(args.bag, rate=args.rate, recover=args.recover, wait_subscribers=args.wait_subscribers)
+        from .bag_player_dds import use_fast_heartbeat
+
+        use_fast_heartbeat()  # before this process's first participant: acknowledgements in ms, not 3 s
+        result = publish_bag(args.bag, rate=args.rate, recover=args.recover, wait_subscribers=args.wait_subscribers,
+                             ack_window=args.ack_window)
     elif replay_mapped.wanted(args):  # a foreign bag (joint / topic mapping) or --out
         result = replay_mapped.run_from_args(args)
     else:
@@ -435,6 +475,9 @@ def add_command(subparsers: Any) -> None:
     p.add_argument("--rate", type=float, default=1.0, help="--publish: pace factor (1 = as recorded)")
     p.add_argument("--wait-subscribers", type=int, default=0,
                    help="--publish: wait until every topic has this many subscribers")
+    p.add_argument("--ack-window", type=int, default=100,
+                   help="--publish: wait for the reliable subscribers' acknowledgement after this many messages "
+                   "per topic (0 = never)")
     p.add_argument("--recover", action="store_true", help="use the complete chunks of a truncated bag")
     p.add_argument("--scenario", default=None, help="scenario (default: from the recorded joint names)")
     p.add_argument("--config", type=Path, default=None, help="scenario YAML (with --scenario)")
