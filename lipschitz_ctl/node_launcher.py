@@ -12,7 +12,7 @@ import sys
 
 from .requirements import missing_requirement
 
-NODES = ("plant", "observer", "controller", "estimator", "recorder")
+NODES = ("plant", "observer", "controller", "estimator", "recorder", "ros2_control_contract")
 
 
 def launch(node: str) -> int:
@@ -51,3 +51,8 @@ def estimator() -> int:
 def recorder() -> int:
     """``recorder``: see :func:`lipschitz_ctl.nodes.entry.recorder_main`."""
     return launch("recorder")
+
+
+def ros2_control_contract() -> int:
+    """``ros2_control_contract``: see :func:`lipschitz_ctl.nodes.entry.ros2_control_contract_main`."""
+    return launch("ros2_control_contract")

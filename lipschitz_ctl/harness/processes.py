@@ -48,6 +48,8 @@ INSTALL = REPO / "install" / "lipschitz_ctl"
 EXE_DIR = INSTALL / "lib" / "lipschitz_ctl"
 SHARE_CONFIG = INSTALL / "share" / "lipschitz_ctl" / "config"
 NODES = ("plant", "observer", "estimator", "controller", "recorder")
+#: Executables that are not part of the suite's graph but can be started by :meth:`Graph.start`.
+OTHER_EXECUTABLES = ("ros2_control_contract",)
 
 
 class LaunchTimeout(AssertionError):
@@ -251,16 +253,17 @@ class Graph:
 
     def start(
         self, node: str, *, name: str | None = None, env: Mapping[str, str] | None = None,
-        prefix: Sequence[str] = (), **params: Any
+        prefix: Sequence[str] = (), ros_args: Sequence[str] = (), **params: Any
     ) -> NodeProcess:
         """Start executable ``node`` with ``params`` as ``-p <node>:<key>:=<value>``.
 
         ``name`` keys the process in :attr:`procs` and names its log (default: ``node``;
         a restarted node needs a new one); ``env`` adds to the graph's environment; ``prefix``
-        is put before the command (e.g. ``["ip", "netns", "exec", "host_a"]``).
+        is put before the command (e.g. ``["ip", "netns", "exec", "host_a"]``); ``ros_args`` are
+        appended after the parameters (e.g. ``["-r", "/joint_commands:=/effort_controller/commands"]``).
         """
-        if node not in NODES:
-            raise ValueError(f"unknown node executable {node!r}; known {NODES}")
+        if node not in (*NODES, *OTHER_EXECUTABLES):
+            raise ValueError(f"unknown node executable {node!r}; known {(*NODES, *OTHER_EXECUTABLES)}")
         key = name or node
         if key in self.procs and self.procs[key].alive:
             raise ValueError(f"{key} is running already")
@@ -273,6 +276,7 @@ class Graph:
             cmd += ["--params-file", str(f)]
         for k, v in sets.items():
             cmd += ["-p", f"{node}:{k}:={ros_value(v)}"]
+        cmd += list(ros_args)
         proc = NodeProcess(key, cmd, {**self.env, **(env or {})}, self.workdir / f"{key}.log")
         self.procs[key] = proc
         return proc

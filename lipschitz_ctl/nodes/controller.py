@@ -27,7 +27,7 @@ from msg_utils.topics import ESTIMATE, JOINT_COMMANDS, OBSERVER_STATE
 
 from ..errors import ConfigError, ValidationError
 from .adapters import ARM_ESTIMATE_LABELS, ControlInputs, controller_law, make_control_law, make_observer, wiring
-from .common import ParamSpec, in_range, limit_list
+from .common import ParamSpec, in_range, limit_list, one_of, string_list
 from .sample_consumer import SampleConsumer
 
 CONTROLLER_PARAMS = (
@@ -37,6 +37,11 @@ CONTROLLER_PARAMS = (
               in_range(1, 10_000, integer=True)),
     ParamSpec("effort_limits", [], "saturate published efforts at these [N m] ([] = the scenario's drive limits)",
               limit_list, read_only=True, dynamic_typing=True),
+    ParamSpec("command_format", "labelled", "labelled: the suite's Float64MultiArray (labels + stamp); "
+              "ros2_control: forward_command_controller's (data only, in command_joints order)",
+              one_of("labelled", "ros2_control"), read_only=True),
+    ParamSpec("command_joints", [], "ros2_control: the controller's joint order (names as in joint_names; "
+              "[] = joint_names)", string_list, read_only=True, dynamic_typing=True),
 )
 
 
@@ -55,6 +60,7 @@ class ControllerNode(SampleConsumer):
             raise ConfigError(f"node {self.get_name()}: parameter effort_limits has {len(limits)} entries, "
                               f"the scenario has {len(self.names)} joints {list(self.names)}")
         self.limits = limits
+        self.command_order = self._command_order()
         self.inputs = self.wiring.controller_inputs
         self.pending: dict[float, dict[str, Any]] = {}
         self.pub = self.create_publisher(Float64MultiArray, JOINT_COMMANDS, self.qos(JOINT_COMMANDS))
@@ -73,6 +79,26 @@ class ControllerNode(SampleConsumer):
             self.sub_obs = self.create_subscription(
                 Float64MultiArray, OBSERVER_STATE, lambda m: self._on_array("observer", m), self.qos(OBSERVER_STATE)
             )
+
+    def _command_order(self) -> list[int] | None:
+        """ros2_control: scenario joint index of each command element (None: labelled commands)."""
+        if self.p["command_format"] != "ros2_control":
+            return None
+        joints = tuple(self.p["command_joints"]) or self.state_names
+        if sorted(joints) != sorted(self.state_names):
+            raise ConfigError(f"node {self.get_name()}: parameter command_joints {list(joints)} must order exactly "
+                              f"the joints {list(self.state_names)} (joint_names)")
+        return [self.state_names.index(j) for j in joints]
+
+    def command_message(self, effort: list[float], stamp: float) -> Any:
+        """The command as published: labelled + stamp, or ros2_control's bare data in the controller's order."""
+        if self.command_order is None:
+            return make_array(self.names, effort, stamp)
+        from std_msgs.msg import Float64MultiArray
+
+        msg = Float64MultiArray()
+        msg.data = [effort[i] for i in self.command_order]
+        return msg
 
     def on_new_epoch(self) -> None:
         self.law = make_control_law(self.scenario, self.cfg, self.law_name)
@@ -144,7 +170,7 @@ class ControllerNode(SampleConsumer):
         if not all(math.isfinite(v) for v in effort.tolist()):
             self.drops.drop("non_finite_output", f"control law returned {effort.tolist()}")
             return
-        self.pub.publish(make_array(self.names, self.saturate(effort), stamp))
+        self.pub.publish(self.command_message(self.saturate(effort), stamp))
         self.published += 1
         self.step_time_max = max(self.step_time_max, time.perf_counter() - t_start)
 

@@ -208,3 +208,14 @@ def recorder_main(argv: Sequence[str] | None = None) -> int:
         node.close()
 
     return _run(make, argv, on_exit=on_exit)
+
+
+def ros2_control_contract_main(argv: Sequence[str] | None = None) -> int:
+    """``ros2_control_contract``: the simulated arm behind ros2_control's topic contract."""
+
+    def make(ctx: Any) -> Any:
+        from .ros2_control_contract import Ros2ControlContractNode
+
+        return Ros2ControlContractNode(context=ctx)
+
+    return _run(make, argv, finished=lambda node: bool(node.finished))

@@ -14,8 +14,18 @@ from msg_utils.topics import JOINT_STATES, ORIGIN
 
 from ..runtime.health import FrequencyStatus, Status
 from ..runtime.origin import OriginTracker
-from .common import ParamSpec
+from .common import ParamSpec, one_of, string_list
 from .suite_node import SuiteNode, steady_now
+
+#: Parameters for a robot that is not this suite's plant (e.g. a ros2_control robot, see the README).
+ROBOT_PARAMS = (
+    ParamSpec("joint_names", [], "names of the scenario's joints in /joint_states, in the scenario's order "
+              "([] = the scenario's own, e.g. [base, elbow]); other recorded joints must not be present",
+              string_list, read_only=True, dynamic_typing=True),
+    ParamSpec("origin", "plant", "plant: t0 from /plant/origin (the suite's plant); first_sample: this node "
+              "fixes t0 at its first joint state and publishes it on /plant/origin (latched) for the others",
+              one_of("plant", "first_sample"), read_only=True),
+)
 
 
 class SampleConsumer(SuiteNode, metaclass=ABCMeta):
@@ -40,8 +50,15 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Header
 
-        super().__init__(name, cfg=cfg, extra_params=extra_params, **kwargs)
+        super().__init__(name, cfg=cfg, extra_params=[*ROBOT_PARAMS, *extra_params], **kwargs)
         self.names = self.wiring.joint_names
+        #: The scenario's joints as /joint_states names them (the robot's names, the scenario's order).
+        self.state_names: tuple[str, ...] = tuple(self.p["joint_names"]) or self.names
+        if len(self.state_names) != len(self.names):
+            from ..errors import ConfigError
+
+            raise ConfigError(f"node {self.get_name()}: parameter joint_names has {len(self.state_names)} entries "
+                              f"{list(self.state_names)}, the scenario has {len(self.names)} joints {list(self.names)}")
         self.gate = self.input_gate(JOINT_STATES)
         self.origin = OriginTracker(lockstep=self.lockstep)
         rate = 1.0 / self.dt
@@ -59,6 +76,8 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
         self.run_time = math.nan  # t of the last sample handled
         self.first_run_time = math.nan  # ... and of the first: > 0 when the node joined a running experiment
         self.sub_origin = self.create_subscription(Header, ORIGIN, self._on_origin, self.qos(ORIGIN))
+        self.pub_origin = (self.create_publisher(Header, ORIGIN, self.qos(ORIGIN))
+                           if self.p["origin"] == "first_sample" and not self.lockstep else None)
         self.sub_state = self.create_subscription(JointState, JOINT_STATES, self._on_state, self.qos(JOINT_STATES))
 
     @property
@@ -75,10 +94,12 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
     def _on_state(self, msg: Any) -> None:
         self.received.tick(steady_now())
         try:
-            sample = read_joint_state(msg, self.names)
+            sample = read_joint_state(msg, self.state_names)
         except MalformedMessageError as exc:
             self.drops.drop("malformed", str(exc))
             return
+        if self.pub_origin is not None and self.origin.origin is None:
+            self._fix_origin(sample.stamp)
         t = self.origin.time_of(sample.stamp, self.dt)
         if t is None:
             self.drops.drop("no_origin", f"joint state stamped {sample.stamp:.6f} before the experiment's origin")
@@ -92,6 +113,22 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
         t_start = time.perf_counter()
         self.on_sample(t, sample)
         self.step_time_max = max(self.step_time_max, time.perf_counter() - t_start)
+
+    def _fix_origin(self, stamp: float) -> None:
+        """``origin`` first_sample: t0 = this sample's stamp, published latched for the other nodes."""
+        from std_msgs.msg import Header
+
+        from msg_utils.conversions import sec_to_stamp_fields
+
+        from ..runtime.origin import new_epoch
+
+        msg = Header()
+        msg.stamp.sec, msg.stamp.nanosec = sec_to_stamp_fields(stamp)
+        msg.frame_id = new_epoch(f"{self.scenario}/{self.get_name()}")
+        self.origin.update(stamp_to_sec(msg.stamp), msg.frame_id)
+        assert self.pub_origin is not None
+        self.pub_origin.publish(msg)
+        self.get_logger().info(f"experiment origin fixed at the first joint state: t0 = {stamp:.6f} s")
 
     @abstractmethod
     def on_sample(self, t: float, sample: JointSample) -> None:
