@@ -39,8 +39,10 @@ def run_loop(g: Graph) -> dict:
     origin = probe.subscribe("/plant/origin", Header, latched_profile())
     # the robot starts once the probe, the estimator and the controller read its states and a command
     # publisher is matched (a real robot runs anyway; the nodes then start from the first sample they see)
+    # lockstep_timeout_s 10: a timeout means a node died, not a loaded machine (lockstep only)
     robot = g.start("ros2_control_contract", start_subscribers=3, start_delay_s=1.5, duration_s=SECONDS,
-                    joints=ROBOT_JOINTS, state_joints=["elbow_joint", "base_joint"], arm_joints=ROBOT_JOINTS)
+                    lockstep_timeout_s=10.0, joints=ROBOT_JOINTS, state_joints=["elbow_joint", "base_joint"],
+                    arm_joints=ROBOT_JOINTS)
     est = g.start("estimator", joint_names=ROBOT_JOINTS)
     ctl = g.start("controller", joint_names=ROBOT_JOINTS, origin="first_sample", command_format="ros2_control",
                   command_joints=ROBOT_JOINTS, ros_args=REMAP)

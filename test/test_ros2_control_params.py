@@ -50,6 +50,23 @@ def test_ros2_control_command_is_bare_data_in_the_controllers_order(ros_context,
         labelled.destroy_node()
 
 
+def test_a_robots_other_joints_are_ignored_with_joint_names():
+    from lipschitz_ctl.nodes.sample_consumer import select_joints
+    from msg_utils.conversions import make_joint_state
+    from msg_utils.errors import MalformedMessageError
+
+    js = make_joint_state(["gripper", "elbow_joint", "base_joint"], [9.0, 0.2, 0.1], [9.0, 2.0, 1.0],
+                          [float("nan"), 4.0, 9.0], 0.5)
+    s = select_joints(js, ("base_joint", "elbow_joint"))
+    assert s.position.tolist() == [0.1, 0.2] and s.velocity.tolist() == [1.0, 2.0] and s.effort.tolist() == [9.0, 4.0]
+    assert s.stamp == 0.5  # the gripper's NaN effort is not ours
+    with pytest.raises(MalformedMessageError, match=r"lack the joints \['wrist'\]"):
+        select_joints(js, ("base_joint", "wrist"))
+    js.effort = [1.0, float("nan"), 2.0]
+    with pytest.raises(MalformedMessageError, match=r"effort holds NaN/Inf for \['base_joint', 'elbow_joint'\]"):
+        select_joints(js, ("base_joint", "elbow_joint"))
+
+
 @pytest.mark.parametrize(("params", "match"), [
     ({"joint_names": ["base_joint"]}, r"joint_names has 1 entries \['base_joint'\], the scenario has 2 joints"),
     ({"joint_names": ROBOT, "command_format": "ros2_control", "command_joints": ["base_joint", "wrist"]},

@@ -20,12 +20,42 @@ from .suite_node import SuiteNode, steady_now
 #: Parameters for a robot that is not this suite's plant (e.g. a ros2_control robot, see the README).
 ROBOT_PARAMS = (
     ParamSpec("joint_names", [], "names of the scenario's joints in /joint_states, in the scenario's order "
-              "([] = the scenario's own, e.g. [base, elbow]); other recorded joints must not be present",
+              "([] = the scenario's own, e.g. [base, elbow]); with names set, other recorded joints are ignored",
               string_list, read_only=True, dynamic_typing=True),
     ParamSpec("origin", "plant", "plant: t0 from /plant/origin (the suite's plant); first_sample: this node "
               "fixes t0 at its first joint state and publishes it on /plant/origin (latched) for the others",
               one_of("plant", "first_sample"), read_only=True),
 )
+
+
+def select_joints(msg: Any, names: Sequence[str]) -> JointSample:
+    """The joints ``names`` (in that order) of a JointState that records other joints too.
+
+    Raises
+    ------
+    MalformedMessageError
+        A joint of ``names`` missing, arrays of the wrong length, NaN/Inf in the selected joints.
+    """
+    import numpy as np
+
+    recorded = list(msg.name)
+    missing = [n for n in names if n not in recorded]
+    if missing:
+        raise MalformedMessageError(f"JointState names {recorded} lack the joints {missing}")
+    idx = [recorded.index(n) for n in names]
+    n = len(recorded)
+    arrays = []
+    for label in ("position", "velocity", "effort"):
+        raw = np.asarray(getattr(msg, label), dtype=float)
+        if label == "effort" and raw.size == 0:
+            raw = np.zeros(n)
+        if raw.shape != (n,):
+            raise MalformedMessageError(f"JointState {label} has length {raw.size}, expected {n}")
+        sel = raw[idx]
+        if not np.all(np.isfinite(sel)):
+            raise MalformedMessageError(f"JointState {label} holds NaN/Inf for {list(names)}: {sel.tolist()}")
+        arrays.append(sel)
+    return JointSample(tuple(names), arrays[0], arrays[1], arrays[2], stamp_to_sec(msg.header.stamp))
 
 
 class SampleConsumer(SuiteNode, metaclass=ABCMeta):
@@ -94,7 +124,10 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
     def _on_state(self, msg: Any) -> None:
         self.received.tick(steady_now())
         try:
-            sample = read_joint_state(msg, self.state_names)
+            if self.p["joint_names"] and len(msg.name) != len(self.state_names):
+                sample = select_joints(msg, self.state_names)  # a robot's other joints beside ours
+            else:
+                sample = read_joint_state(msg, self.state_names)
         except MalformedMessageError as exc:
             self.drops.drop("malformed", str(exc))
             return
