@@ -23,9 +23,10 @@ import numpy as np
 
 from lipschitz_ctl.bench import BenchResult, print_result
 from lipschitz_ctl.config import load_scenario_config
-from lipschitz_ctl.controllers.mechanical import AdaptiveBaseController, DesiredTrajectory, ElbowTorqueSchedule
+from lipschitz_ctl.controllers.mechanical import AdaptiveBaseController
 from lipschitz_ctl.estimation.base_link_identification import BaseLinkIdentifier
 from lipschitz_ctl.models.megatorque import MegatorqueParams, base_link_disturbance, base_link_inertia
+from lipschitz_ctl.models.megatorque_reference import DesiredTrajectory, ElbowTorqueSchedule
 from lipschitz_ctl.models.megatorque_sim import ArmSimulator
 
 CONSTANT_SETUP = {"filter_pole": 50.0, "scales": [0.2, 1.0, 1.0, 1.0]}

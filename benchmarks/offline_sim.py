@@ -15,7 +15,8 @@ import numpy as np
 
 from lipschitz_ctl.bench import BenchResult, best_time, print_result
 from lipschitz_ctl.config import load_scenario_config
-from lipschitz_ctl.controllers.mechanical import AdaptiveBaseController, BaseLinkEstimator
+from lipschitz_ctl.controllers.mechanical import AdaptiveBaseController
+from lipschitz_ctl.estimation.base_link_estimator import BaseLinkEstimator
 from lipschitz_ctl.estimation.tv_identification import ModifiedGradient, ModifiedLeastSquares
 from lipschitz_ctl.models.example_5_1 import Example51Case, simulate_example_5_1
 from lipschitz_ctl.models.megatorque_sim import ArmSimulator

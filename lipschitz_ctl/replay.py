@@ -106,7 +106,7 @@ def _replay_arm(
     return for sample k, bit for bit: same inner classes, same arithmetic, the
     inputs validated once instead of per sample.
     """
-    from .controllers.mechanical import BaseLinkEstimator
+    from .estimation.base_link_estimator import BaseLinkEstimator
     from .estimation.joint_velocity_observer import JointVelocityObserver
     from .nodes.adapters import ARM_ESTIMATE_LABELS, periods_between
 
@@ -197,8 +197,10 @@ def replay_offline(
     w = wiring(name, cfg)
     lockstep = n_clock > 0
     if name == "megatorque":  # import the arm's estimator and observer now: replay_s times the replay, not imports
-        from .controllers import mechanical  # noqa: F401
-        from .estimation import joint_velocity_observer  # noqa: F401
+        from .estimation import (
+            base_link_estimator,  # noqa: F401
+            joint_velocity_observer,  # noqa: F401
+        )
     load_s = time.perf_counter() - t_load
 
     # --- the replay proper: decode -> estimator / observer, as fast as possible

@@ -155,7 +155,9 @@ def test_alpha_beta_gains_place_a_double_pole():
 
 def test_velocity_observer_beats_the_drive_against_ground_truth(arm_cfg):
     """Closed loop of Sec. 5.2.3 for 2 s (offline order); RMS velocity error after 0.1 s vs the true q̇."""
-    from lipschitz_ctl.controllers.mechanical import AdaptiveBaseController, BaseLinkEstimator, ElbowTorqueSchedule
+    from lipschitz_ctl.controllers.mechanical import AdaptiveBaseController
+    from lipschitz_ctl.estimation.base_link_estimator import BaseLinkEstimator
+    from lipschitz_ctl.models.megatorque_reference import ElbowTorqueSchedule
 
     sim = ArmSimulator.from_config(arm_cfg)
     est = BaseLinkEstimator.from_config(arm_cfg)

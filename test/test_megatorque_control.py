@@ -9,17 +9,12 @@ import numpy as np
 import pytest
 
 from lipschitz_ctl.config import load_scenario_config
-from lipschitz_ctl.controllers.mechanical import (
-    AdaptiveBaseController,
-    BaseLinkEstimator,
-    DesiredTrajectory,
-    ElbowTorqueSchedule,
-    IdealBaseController,
-    base_link_regressor,
-    tracking_signals,
-)
+from lipschitz_ctl.controllers.mechanical import AdaptiveBaseController, IdealBaseController
 from lipschitz_ctl.errors import AssumptionError, ConfigError, ValidationError
+from lipschitz_ctl.estimation.base_link_estimator import BaseLinkEstimator
+from lipschitz_ctl.models.base_link_regressor import base_link_regressor
 from lipschitz_ctl.models.megatorque import MegatorqueParams, arm_dynamics, base_link_inertia
+from lipschitz_ctl.models.megatorque_reference import DesiredTrajectory, ElbowTorqueSchedule, tracking_signals
 
 CFG = load_scenario_config("megatorque")
 VS = float(CFG["adaptive"]["sign_smoothing"])
@@ -296,7 +291,7 @@ def test_error_dynamics_5_84_hold_on_the_arm_along_a_closed_loop_run() -> None:
     # With the TRUE theta^* = [I, d, f_v1, f_c1] and dtheta^*/dt = [dI/dt, ...] of the arm (5.100)/(5.103)/(5.104),
     # tau1 - I e_v_dot - (1/2) dI/dt e_v = Y1 theta^* + Y2 dtheta^*/dt must hold exactly at every tick, with
     # Y1, Y2 the estimator's regressors: the estimator's model is the plant's (a wrong 1/2 or sign would show).
-    from lipschitz_ctl.controllers.mechanical import base_link_regressors
+    from lipschitz_ctl.models.base_link_regressor import base_link_regressors
     from lipschitz_ctl.models.megatorque import base_link_disturbance, base_link_inertia_rate
     from lipschitz_ctl.scenarios.megatorque import run_closed_loop
 

@@ -44,9 +44,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
-from ..controllers.mechanical import BaseLinkEstimate
 from ..errors import ConfigError, ValidationError
 from ..validation import as_vector, finite_scalar, positive
+from .base_link_estimator import BaseLinkEstimate
 from .tv_identification import ModifiedGradient, ModifiedLeastSquares, TVEstimate
 
 FloatArray = NDArray[np.float64]

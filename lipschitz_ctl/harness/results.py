@@ -78,8 +78,8 @@ def timing_metrics(loop: Loop) -> dict[str, Any]:
 # ------------------------------------------------------------------------ megatorque
 def megatorque_trace(loop: Loop, cfg: Mapping[str, Any]) -> Any:
     """The offline ``ClosedLoopTrace`` of what the plant and the estimator logged in this run."""
-    from ..controllers.mechanical import DesiredTrajectory
     from ..models.megatorque import MegatorqueParams, base_link_disturbance, base_link_inertia
+    from ..models.megatorque_reference import DesiredTrajectory
     from ..scenarios.megatorque import ClosedLoopTrace
 
     plant = loop.nodes["plant"]

@@ -144,7 +144,7 @@ def pack_arm_estimate(est: Any) -> FloatArray:
 
 def unpack_arm_estimate(t: float, values: FloatArray) -> Any:
     """Rebuild the ``BaseLinkEstimate`` at ``t`` from :func:`pack_arm_estimate` values."""
-    from ..controllers.mechanical import BaseLinkEstimate
+    from ..estimation.base_link_estimator import BaseLinkEstimate
 
     v = np.asarray(values, dtype=float)
     return BaseLinkEstimate(
@@ -219,7 +219,7 @@ def make_estimator(scenario: str, cfg: Mapping[str, Any], method: str = "adaptiv
         from ..estimation.base_link_identification import BaseLinkIdentifier
 
         return ArmIdentifier(BaseLinkIdentifier.from_config(cfg, algorithm=method))  # type: ignore[arg-type]
-    from ..controllers.mechanical import BaseLinkEstimator
+    from ..estimation.base_link_estimator import BaseLinkEstimator
 
     return ArmEstimator(BaseLinkEstimator.from_config(cfg))
 
@@ -385,7 +385,8 @@ def make_control_law(scenario: str, cfg: Mapping[str, Any], law: str = "") -> Co
     """The scenario's control law (``law`` as in :func:`controller_law`)."""
     _check(scenario)
     if scenario == MEGATORQUE:
-        from ..controllers.mechanical import AdaptiveBaseController, ElbowTorqueSchedule, IdealBaseController
+        from ..controllers.mechanical import AdaptiveBaseController, IdealBaseController
+        from ..models.megatorque_reference import ElbowTorqueSchedule
 
         elbow = ElbowTorqueSchedule.from_config(cfg)
         if controller_law(scenario, law) == "adaptive":

@@ -60,20 +60,16 @@ from numpy.typing import NDArray
 
 from .. import progress
 from ..config import get
-from ..controllers.mechanical import (
-    AdaptiveBaseController,
-    BaseLinkEstimator,
-    DesiredTrajectory,
-    ElbowTorqueSchedule,
-    IdealBaseController,
-)
+from ..controllers.mechanical import AdaptiveBaseController, IdealBaseController
 from ..errors import ConfigError
+from ..estimation.base_link_estimator import BaseLinkEstimator
 from ..models.megatorque import (
     MegatorqueParams,
     base_link_disturbance,
     base_link_inertia,
     base_link_inertia_rate,
 )
+from ..models.megatorque_reference import DesiredTrajectory, ElbowTorqueSchedule
 from ..models.megatorque_sim import ArmSimulator
 from . import plotting
 from .base import Comparison, Scenario, ScenarioResult, ros_run
