@@ -107,7 +107,7 @@ def cmd_list(args: argparse.Namespace) -> int:
             "summary": s.summary,
             "design": s.design is not None,
             "simulate": s.simulate is not None,
-            "run": s.run is not None,
+            "run": s.runtime is not None,
         }
         for s in all_scenarios().values()
     ]
@@ -174,8 +174,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
-    if scenario.run is None:
+    if scenario.runtime is None:
         raise ConfigError(f"scenario {scenario.name!r} has no ROS run; try `simulate`")
+    from .harness import run_scenario
+
     out = args.out or Path("out") / f"{scenario.name}-ros"
     cfg = _scenario_config(args)
     if args.seconds is not None:
@@ -183,7 +185,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         check_run_length(scenario.name, cfg, args.seconds)
     with activity(f"run {scenario.name} over ROS 2 ({args.mode})"), _naming_changes(args):
-        result = scenario.run(cfg, out, mode=args.mode, seconds=args.seconds, bag_dir=args.bag)
+        result = run_scenario(scenario.name, cfg, out, mode=args.mode, seconds=args.seconds, bag_dir=args.bag)
     finish_result(scenario.name, result, out, as_json=args.json)
     return 0
 

@@ -1,14 +1,12 @@
 """``lipschitz-ctl replay BAG``: the estimator and observer offline over a recorded run.
 
 Offline (default): the joint states of the bag are decoded in one batch
-(the decoding, checks and time order of
-:class:`~lipschitz_ctl.drivers.bag_replay.BagReplayDriver`) and fed, as fast
-as possible, to the estimator and observer the nodes use: for the arm
-through their batch ``run`` methods (bit for bit the node adapters' per-sample
-``step``, with the inputs validated once, not at every sample), for the other
-scenarios through the node adapters themselves. The estimates are compared
-with the ground truth recorded in the bag and with the estimates the nodes
-published live (a lockstep bag must be reproduced exactly). ``--publish``
+(:func:`~lipschitz_ctl.drivers.bag_replay.joint_state_arrays`, the decoding, checks and time
+order of :class:`~lipschitz_ctl.drivers.bag_replay.BagReplayDriver`) and fed, as fast as
+possible, to the estimator and observer of the scenario's runtime — the tick pipeline the
+nodes run (``update(t, period, sample)``), so a lockstep bag is reproduced exactly by
+construction. The estimates are compared with the ground truth recorded in the bag (the
+runtime's ``replay_errors``) and with the estimates the nodes published live (matched by label). ``--publish``
 instead plays every recorded message back onto its topic, with a
 ``/clock``, at ``--rate`` × the recorded pace.
 
@@ -28,11 +26,13 @@ from typing import Any
 import numpy as np
 
 from msg_utils import bags
+from msg_utils.codec import Layout
+from msg_utils.conversions import JointSample
 from msg_utils.topics import CLOCK, ESTIMATE, GROUND_TRUTH, JOINT_STATES, OBSERVER_STATE, TOPIC_TYPES
 
+from .drivers.bag_replay import JointStateArrays
 from .errors import BagError, ConfigError
-
-JOINTS_TO_SCENARIO = {("base", "elbow"): "megatorque", ("motor",): "flexible-link"}
+from .runtime.spec import RunLogs, RuntimeSetup
 
 
 @dataclass
@@ -57,100 +57,32 @@ def _arrays(messages: list[bags.RawMessage], topic: str) -> Recorded | None:
     return Recorded(batch.labels, {float(s): batch.values[i] for i, s in enumerate(batch.stamp)})
 
 
-def _scenario_of(names: tuple[str, ...]) -> str:
-    for joints, scenario in JOINTS_TO_SCENARIO.items():
-        if set(joints) == set(names):
-            return scenario
-    raise ConfigError(f"cannot tell the scenario from joints {list(names)}; pass --scenario")
+def _by_name(rec: Recorded | None, layout: Layout | None) -> Recorded | None:
+    """``rec`` with its values in ``layout``'s order, matched by label (None if the labels differ)."""
+    if rec is None or layout is None:
+        return rec
+    if set(rec.labels) != set(layout.labels) or len(rec.labels) != len(layout.labels):
+        return None
+    order = [rec.labels.index(k) for k in layout.labels]
+    return Recorded(layout.labels, {s: v[order] for s, v in rec.by_stamp.items()})
 
 
-@dataclass
-class JointStates:
-    """The bag's joint states in time order, joints in the scenario's order: stamps (N,), arrays (N, n)."""
-
-    stamp: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    effort: np.ndarray
-
-
-def _joint_states(bag: Path | str, messages: list[bags.RawMessage], joint_names: tuple[str, ...]) -> JointStates:
-    """Decode every ``/joint_states`` message in one batch, as ``BagReplayDriver`` does (same checks and order).
-
-    Raises
-    ------
-    BagError
-        Undecodable joint states or joints other than ``joint_names``.
-    """
-    from msg_utils.batch_decode import decode_joint_states
-    from msg_utils.errors import MalformedMessageError
-
-    try:
-        batch = decode_joint_states([m.data for m in messages if m.topic == JOINT_STATES])
-    except MalformedMessageError as exc:
-        raise BagError(f"bag {bag}: {JOINT_STATES} cannot be decoded ({exc})") from exc
-    if set(batch.names) != set(joint_names):
-        raise BagError(f"bag {bag} records joints {list(batch.names)}, expected {list(joint_names)}")
-    order = [batch.names.index(n) for n in joint_names]
-    idx = np.argsort(batch.stamp, kind="stable")
-    rows = np.ix_(idx, np.array(order, dtype=np.intp))
-    return JointStates(batch.stamp[idx], batch.position[rows], batch.velocity[rows], batch.effort[rows])
-
-
-def _replay_arm(
-    cfg: Mapping[str, Any], dt: float, js: JointStates, times: list[float], observer_params: Mapping[str, Any]
-) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-    """Megatorque: the estimator and observer over all samples through their batch ``run`` methods.
-
-    Row k equals what the node adapters (``ArmEstimator``, ``ArmVelocityObserver``)
-    return for sample k, bit for bit: same inner classes, same arithmetic, the
-    inputs validated once instead of per sample.
-    """
-    from .estimation.base_link_estimator import BaseLinkEstimator
-    from .estimation.joint_velocity_observer import JointVelocityObserver
-    from .nodes.adapters import ARM_ESTIMATE_LABELS, periods_between
-
-    est = BaseLinkEstimator.from_config(cfg).run(times, dt, js.position[:, 0], js.velocity[:, 0])
-    # pack_arm_estimate, for all rows at once: theta_hat, theta_star, phi_star, t0, reset
-    E = np.column_stack([est.theta_hat, est.theta_star, est.phi_star, est.t0, est.reset.astype(float)])
-    observer = JointVelocityObserver.from_config(
-        cfg, bandwidth=float(observer_params.get("velocity_bandwidth", 60.0)),
-        use_model=bool(observer_params.get("use_model", True)),
-    )
-    periods = [periods_between(p, t, dt) for p, t in zip([None, *times[:-1]], times)]
-    O = observer.run(times, js.position, js.effort, periods)
-    return E, O, ARM_ESTIMATE_LABELS
-
-
-def _replay_adapters(
-    name: str, cfg: Mapping[str, Any], dt: float, joint_names: tuple[str, ...], js: JointStates, times: list[float],
-    *, method: str = "adaptive", observer_params: Mapping[str, Any] | None = None,
-) -> tuple[np.ndarray | None, np.ndarray, tuple[str, ...]]:
-    """The node adapters sample by sample (estimate rows or None, observer rows, labels).
-
-    Used for the scenarios without batch methods, for the arm's identification
-    methods (``method`` = ``ls`` / ``gradient``, the estimator node's ``method`` parameter) and
-    for bags with gaps longer than the observers' re-anchoring cap (the nodes restart the
-    observer there) or with the loop open (zero effort twice in a row: the estimator holds its
-    adaptation); the batch path has neither branch.
-    """
-    from msg_utils.conversions import JointSample
-
-    from .nodes.adapters import make_estimator, make_observer
-
-    op = observer_params or {}
-    estimator = make_estimator(name, cfg, method=method)
-    observer = make_observer(name, cfg, bandwidth=float(op.get("velocity_bandwidth", 60.0)),
-                             use_model=bool(op.get("use_model", True)))
+def _replay_ticks(setup: RuntimeSetup, js: JointStateArrays, times: list[float], *, method: str,
+                  observer_params: Mapping[str, Any]) -> tuple[np.ndarray | None, np.ndarray]:
+    """The scenario's estimator and observer ``update`` over every sample (the nodes' own tick pipeline)."""
+    rt = setup.runtime
+    names = rt.joint_names
+    dt = setup.period
+    estimator = setup.estimator(method) if rt.has_estimator else None
+    observer = setup.observer(observer_params)
     est_rows: list[np.ndarray] = []
     obs_rows: list[np.ndarray] = []
     for k, t in enumerate(times):
-        sample = JointSample(joint_names, js.position[k], js.velocity[k], js.effort[k], float(js.stamp[k]))
+        sample = JointSample(names, js.position[k], js.velocity[k], js.effort[k], float(js.stamp[k]))
         if estimator is not None:
-            est_rows.append(estimator.step(t, dt, sample))
-        obs_rows.append(observer.step(t, dt, sample))
-    E = np.array(est_rows) if estimator is not None else None
-    return E, np.array(obs_rows), estimator.labels if estimator is not None else ()
+            est_rows.append(estimator.update(t, dt, sample))
+        obs_rows.append(observer.update(t, dt, sample))
+    return (np.array(est_rows) if estimator is not None else None), np.array(obs_rows)
 
 
 def replay_offline(
@@ -160,25 +92,30 @@ def replay_offline(
     cfg: Mapping[str, Any] | None = None,
     recover: bool = False,
     observer_params: Mapping[str, Any] | None = None,
-    method: str = "adaptive",
+    method: str = "",
 ) -> dict[str, Any]:
     """Run the scenario's estimator and observer over the bag's joint states; compare; time it.
 
     ``method`` is the estimator node's ``method`` parameter the bag was recorded
-    with (``adaptive``, or the identification methods ``ls`` / ``gradient``).
+    with ('' = the runtime's default: for the arm ``adaptive``; or the identification
+    methods ``ls`` / ``gradient``). ``observer_params`` are the observer node's
+    parameters (``velocity_bandwidth``, ``use_model``, ``max_gap_periods``).
 
     Returns a JSON-able mapping: sample count, recorded duration, replay time
-    and speed (× real time), max |replayed − live| per topic, and errors
-    against the recorded ground truth.
+    and speed (× real time), max abs(replayed − live) per topic, and the
+    runtime's errors against the recorded ground truth.
 
     Raises
     ------
     BagError
         Missing, truncated (without ``recover``) or empty bag.
     """
+    from msg_utils.batch_decode import decode_joint_states
+
     from .config import load_scenario_config
-    from .nodes.adapters import wiring
+    from .drivers.bag_replay import joint_state_arrays
     from .nodes.common import time_of
+    from .runtime.registry import get_runtime, runtime_for_joints
 
     t_load = time.perf_counter()
     # /clock only tells lockstep from real time: an intact bag's metadata counts it, so it is not read
@@ -189,45 +126,34 @@ def replay_offline(
         n_clock = len(bags.recover_raw(bag, [CLOCK]).messages)
     if not any(m.topic == JOINT_STATES for m in rec.messages):
         raise BagError(f"bag {bag} holds no {JOINT_STATES}")
-    from msg_utils.batch_decode import decode_joint_states
-
-    first_names = decode_joint_states([next(m.data for m in rec.messages if m.topic == JOINT_STATES)]).names
-    name = scenario or _scenario_of(first_names)
+    if scenario:
+        rt = get_runtime(scenario)
+    else:
+        first = next(m.data for m in rec.messages if m.topic == JOINT_STATES)
+        rt = runtime_for_joints(decode_joint_states([first]).names)
+    name = rt.name
     cfg = cfg if cfg is not None else load_scenario_config(name)
-    w = wiring(name, cfg)
+    setup = rt.setup(cfg)
+    dt = setup.period
     lockstep = n_clock > 0
-    if name == "megatorque":  # import the arm's estimator and observer now: replay_s times the replay, not imports
-        from .estimation import (
-            base_link_estimator,  # noqa: F401
-            joint_velocity_observer,  # noqa: F401
-        )
+    # build (and import) the estimator and observer now: replay_s times the replay, not imports or designs
+    setup.observer(observer_params or {})
+    if rt.has_estimator:
+        setup.estimator(method)
     load_s = time.perf_counter() - t_load
 
     # --- the replay proper: decode -> estimator / observer, as fast as possible
     t0 = time.perf_counter()
-    js = _joint_states(bag, rec.messages, w.joint_names)
-    if lockstep or not js.stamp.size:
-        times = [time_of(s, origin=None, dt=w.dt) for s in js.stamp.tolist()]
-    else:
-        origin = float(js.stamp[0])
-        times = [time_of(s, origin=origin, dt=w.dt) for s in js.stamp.tolist()]
-    E: np.ndarray | None
-    from .nodes.adapters import MAX_GAP_PERIODS, periods_between
-
-    gaps = max((periods_between(p, t, w.dt) for p, t in zip([None, *times[:-1]], times)), default=1)
-    zero = ~np.any(js.effort != 0.0, axis=1)
-    open_loop = bool(np.any(zero[1:] & zero[:-1]))  # the estimator node holds (5.93) there (ArmEstimator)
-    if name == "megatorque" and method == "adaptive" and gaps <= MAX_GAP_PERIODS and not open_loop:
-        E, O, labels = _replay_arm(cfg, w.dt, js, times, observer_params or {})
-    else:
-        E, O, labels = _replay_adapters(name, cfg, w.dt, w.joint_names, js, times, method=method,
-                                        observer_params=observer_params)
+    js = joint_state_arrays(bag, rec.messages, rt.joint_names)
+    origin = None if (lockstep or not js.stamp.size) else float(js.stamp[0])
+    times = [time_of(s, origin=origin, dt=dt) for s in js.stamp.tolist()]
+    E, O = _replay_ticks(setup, js, times, method=method, observer_params=observer_params or {})
     stamps = js.stamp.tolist()
     est_out: dict[float, np.ndarray] = dict(zip(stamps, E)) if E is not None else {}
     obs_out: dict[float, np.ndarray] = dict(zip(stamps, O))
     replay_s = time.perf_counter() - t0
     n = len(stamps)
-    duration = float(stamps[-1] - stamps[0] + w.dt) if n else 0.0
+    duration = float(stamps[-1] - stamps[0] + dt) if n else 0.0
 
     out: dict[str, Any] = {
         "bag": str(bag),
@@ -243,9 +169,10 @@ def replay_offline(
         "topic_counts": {**({CLOCK: n_clock} if n_clock else {}), **bags.topic_counts(rec.messages)},
         "complete_replay_s": None,
     }
-    # --- comparisons
-    for key, topic, mine in (("estimate", ESTIMATE, est_out), ("observer", OBSERVER_STATE, obs_out)):
-        live = _arrays(rec.messages, topic)
+    # --- comparisons (recorded arrays matched to the runtime's layouts by label)
+    for key, topic, mine, layout in (("estimate", ESTIMATE, est_out, rt.estimate_layout),
+                                     ("observer", OBSERVER_STATE, obs_out, rt.observer_layout)):
+        live = _by_name(_arrays(rec.messages, topic), layout)
         if live is None or not mine:
             continue
         common = [s for s in mine if s in live.by_stamp]
@@ -258,46 +185,30 @@ def replay_offline(
             "identical": bool(common) and bool(diff.size) and float(diff.max()) == 0.0,
         }
     truth = _arrays(rec.messages, GROUND_TRUTH)
-    if truth is not None:
-        out["vs_truth"] = _truth_errors(name, truth, est_out, obs_out, js, labels)
+    if truth is not None and rt.replay_errors is not None:
+        out["vs_truth"] = rt.replay_errors(_replay_logs(setup, js, truth, est_out, obs_out, method))
     total = time.perf_counter() - t_load
     out["complete_replay_s"] = total
     out["speed_x_realtime_including_io"] = duration / total if total > 0 else None
     return out
 
 
-def _truth_errors(
-    name: str, truth: Recorded, est: dict[float, np.ndarray], obs: dict[float, np.ndarray], js: JointStates,
-    est_labels: tuple[str, ...],
-) -> dict[str, Any]:
-    lab = {k: i for i, k in enumerate(truth.labels)}
+def _replay_logs(setup: RuntimeSetup, js: JointStateArrays, truth: Recorded, est: dict[float, np.ndarray],
+                 obs: dict[float, np.ndarray], method: str) -> RunLogs:
+    """The replayed samples that have recorded ground truth, as :class:`RunLogs` (``commanded``: the
+    effort the joint states report; ``tick``: periods since the first such sample)."""
     keep = [i for i, s in enumerate(js.stamp.tolist()) if s in truth.by_stamp]
-    stamps = [float(js.stamp[i]) for i in keep]
-    T = np.array([truth.by_stamp[s] for s in stamps])
-    out: dict[str, Any] = {}
-    if not stamps:
-        return out
-    t = np.array(stamps) - stamps[0]
-    after = t >= 2.0 - 1e-9
-    if name == "megatorque" and est:
-        E = np.array([est[s] for s in stamps])
-        elab = {k: i for i, k in enumerate(est_labels)}
-        if np.any(after):
-            out["I_hat_rms_error"] = float(np.sqrt(np.mean((E[after, elab["I_hat"]] - T[after, lab["I"]]) ** 2)))
-            out["d_hat_rms_error"] = float(np.sqrt(np.mean((E[after, elab["d_hat"]] - T[after, lab["d"]]) ** 2)))
-    if name == "megatorque" and obs:
-        O = np.array([obs[s] for s in stamps])
-        skip = t >= 0.1
-        qd = T[:, [lab["qd[0]"], lab["qd[1]"]]]
-        drive = js.velocity[keep]
-        out["velocity_rms_error_observer"] = np.sqrt(np.mean((O[skip, 2:4] - qd[skip]) ** 2, axis=0)).tolist()
-        out["velocity_rms_error_drive"] = np.sqrt(np.mean((drive[skip] - qd[skip]) ** 2, axis=0)).tolist()
-    if name == "flexible-link" and obs:
-        O = np.array([obs[s] for s in stamps])
-        X = T[:, : O.shape[1]]
-        out["x_hat_error_final"] = float(np.linalg.norm(O[-1] - X[-1]))
-        out["x_hat_error_initial"] = float(np.linalg.norm(O[0] - X[0]))
-    return out
+    stamps = js.stamp[keep]
+    rt = setup.runtime
+    dt = setup.period
+    tick = np.rint((stamps - stamps[0]) / dt).astype(np.int64) if keep else np.zeros(0, dtype=np.int64)
+    T = np.array([truth.by_stamp[float(s)] for s in stamps]) if keep else np.zeros((0, len(truth.labels)))
+    return RunLogs(
+        dt=dt, law="", tick=tick, stamp=stamps, position=js.position[keep], velocity=js.velocity[keep],
+        commanded=js.effort[keep], truth=T, truth_labels=truth.labels, observer=obs,
+        observer_layout=rt.observer_layout, estimates=est,
+        estimate_layout=setup.estimator(method).layout if rt.has_estimator else None,
+    )
 
 
 # ---------------------------------------------------------------------------- publish
@@ -435,6 +346,6 @@ def add_command(subparsers: Any) -> None:
     p.add_argument("--recover", action="store_true", help="use the complete chunks of a truncated bag")
     p.add_argument("--scenario", default=None, help="scenario (default: from the recorded joint names)")
     p.add_argument("--config", type=Path, default=None, help="scenario YAML (with --scenario)")
-    p.add_argument("--method", choices=["adaptive", "ls", "gradient"], default="adaptive",
+    p.add_argument("--method", choices=["adaptive", "ls", "gradient"], default="",
                    help="the estimator node's method the bag was recorded with (default adaptive)")
     p.set_defaults(func=cmd_replay)

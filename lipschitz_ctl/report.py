@@ -92,9 +92,11 @@ def _run_section(scenario: Scenario, out: Path, *, ros: bool, ros_seconds: float
                 res = scenario.simulate(cfg, sub)
                 write_metrics(res, sub)
                 sec.runs.append((f"offline {label}".strip(), res, sub))
-        if ros and scenario.run is not None:
+        if ros and scenario.runtime is not None:
+            from .harness import run_scenario
+
             sub = out / scenario.name / "ros-lockstep"
-            res = scenario.run(base_cfg, sub, mode="lockstep", seconds=ros_seconds, bag_dir=out / "bags")
+            res = run_scenario(scenario.name, base_cfg, sub, mode="lockstep", seconds=ros_seconds, bag_dir=out / "bags")
             write_metrics(res, sub)
             sec.runs.append(("ROS 2 nodes, lockstep", res, sub))
     except LipschitzCtlError as exc:

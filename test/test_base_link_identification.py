@@ -196,8 +196,9 @@ def test_bad_input_is_rejected_before_state_changes():
 def test_harness_run_in_identification_mode(tmp_path):
     """The estimator node with method=gradient in the lockstep loop publishes the identifier's estimates."""
     from lipschitz_ctl.harness import Loop, LoopOptions
-    from lipschitz_ctl.harness.results import megatorque_trace
-    from lipschitz_ctl.nodes.adapters import make_estimator
+    from lipschitz_ctl.harness.results import run_logs
+    from lipschitz_ctl.runtime.registry import get_runtime
+    from lipschitz_ctl.scenarios.megatorque import trace_from_logs
 
     seconds = 2.0
     cfg = load_scenario_config("megatorque", overrides=[f"sim.t_final={seconds}"])
@@ -206,7 +207,7 @@ def test_harness_run_in_identification_mode(tmp_path):
     with Loop("megatorque", cfg, opts) as loop:
         loop.run()
         assert loop.nodes["estimator"].method == "gradient"
-        tr = megatorque_trace(loop, cfg)
+        tr = trace_from_logs(run_logs(loop), cfg)
     assert tr.theta_hat is not None and tr.theta_star is not None
     n = tr.t.size
     assert n == round(seconds / 0.002)
@@ -217,4 +218,4 @@ def test_harness_run_in_identification_mode(tmp_path):
     # the adaptive controller ran on these estimates and still tracks
     assert float(np.max(np.abs(tr.e1[tr.t > 1.0]))) < 0.04  # the acceptance bound; measured 0.0011 over 4-16 s
     with pytest.raises(ConfigError, match="estimator method must be one of"):
-        make_estimator("megatorque", cfg, "kalman")
+        get_runtime("megatorque").setup(cfg).estimator("kalman")

@@ -19,7 +19,7 @@ from lipschitz_ctl.errors import BagError, DriverError, ValidationError
 from lipschitz_ctl.estimation.joint_velocity_observer import JointVelocityObserver, alpha_beta_gains
 from lipschitz_ctl.models.flexible_link import FlexibleLinkModel
 from lipschitz_ctl.models.megatorque_sim import ArmSimulator
-from lipschitz_ctl.nodes.adapters import make_driver
+from lipschitz_ctl.runtime.registry import get_runtime
 from msg_utils import bags, conversions, qos, topics
 
 QUANTUM = 2 * math.pi / 156400
@@ -103,14 +103,15 @@ def test_velocity_trip_latches_until_explicit_reset(arm_cfg):
 
 
 def test_scenario_driver_trip_threshold(arm_cfg):
-    assert make_driver("megatorque", arm_cfg).velocity_trip == pytest.approx(6 * math.pi)
-    assert make_driver("megatorque", arm_cfg, velocity_trip_rev_s=3.5).velocity_trip == pytest.approx(7 * math.pi)
+    setup = get_runtime("megatorque").setup(arm_cfg)
+    assert setup.driver().velocity_trip == pytest.approx(6 * math.pi)
+    assert setup.driver({"velocity_trip_rev_s": 3.5}).velocity_trip == pytest.approx(7 * math.pi)
 
 
 def test_flexible_link_driver_matches_an_independent_integration():
     cfg = load_scenario_config("flexible-link")
     model = FlexibleLinkModel.from_config(cfg["model"])
-    d = make_driver("flexible-link", cfg)
+    d = get_runtime("flexible-link").setup(cfg).driver()
     assert isinstance(d, SimulatedModelDriver)
     d.configure()
     d.activate()

@@ -18,7 +18,9 @@ from lipschitz_ctl.config import load_scenario_config
 from lipschitz_ctl.drivers.base import DriverState
 from lipschitz_ctl.errors import ConfigError
 from lipschitz_ctl.harness import Loop, LoopOptions
-from lipschitz_ctl.harness.results import flexible_link_trajectory, megatorque_trace, timing_metrics
+from lipschitz_ctl.harness.results import run_logs, timing_metrics
+from lipschitz_ctl.scenarios.flexible_link import trajectory_from_logs
+from lipschitz_ctl.scenarios.megatorque import trace_from_logs
 from msg_utils import bags
 
 SECONDS = 1.0
@@ -51,7 +53,7 @@ def lockstep_runs(tmp_path_factory):
         with run_loop("megatorque", cfg, tmp, f"run{i}") as loop:
             loop.run()
             out.append({
-                "trace": megatorque_trace(loop, cfg),
+                "trace": trace_from_logs(run_logs(loop), cfg),
                 "timing": timing_metrics(loop),
                 "published": loop.published_counts(),
                 "bag": loop.bag,
@@ -142,7 +144,7 @@ def test_flexible_link_lockstep_equals_sampled_offline_loop(tmp_path):
     cfg = load_scenario_config("flexible-link")
     with run_loop("flexible-link", cfg, tmp_path, "fl", seconds=0.3, record=False) as loop:
         loop.run()
-        tr = flexible_link_trajectory(loop)
+        tr = trajectory_from_logs(run_logs(loop))
     d = build_design(cfg)
     sc = cfg["sim"]
     off = simulate_loop(d.model, make_controller(d, np.asarray(sc["xhat0"], float)), x0=np.asarray(sc["x0"], float),
@@ -158,7 +160,7 @@ def test_realtime_loop_closes_at_500_hz(tmp_path):
     with run_loop("megatorque", cfg, tmp_path, "rt", mode="realtime", seconds=2.0) as loop:
         loop.run()
         m = timing_metrics(loop)
-        tr = megatorque_trace(loop, cfg)
+        tr = trace_from_logs(run_logs(loop), cfg)
         pol = loop.nodes["plant"].policy
         published = loop.nodes["controller"].published
     # What holds however loaded the machine is (rates and jitter are speed targets: benchmarks/ros_loop.py):
@@ -206,7 +208,7 @@ def test_malformed_input_is_dropped_counted_and_never_forwarded(tmp_path):
         loop.spin_until(lambda: all(c.drops.counts.get("malformed", 0) == 2 for c in consumers)
                         and loop.nodes["plant"].drops.counts.get("malformed", 0) == 2, 10.0, "the drops")
         loop.run()
-        tr = megatorque_trace(loop, cfg)
+        tr = trace_from_logs(run_logs(loop), cfg)
         bad.destroy_node()
     off = run_closed_loop(cfg, "adaptive")
     assert np.array_equal(tr.tau_cmd, off.tau_cmd) and np.array_equal(tr.q, off.q)  # nothing leaked through
@@ -381,8 +383,8 @@ def test_ideal_controller_over_ros_equals_offline(tmp_path):
     cfg = mt_cfg(0.5)
     over = {"controller": {"law": "ideal"}}
     with run_loop("megatorque", cfg, tmp_path, "ideal", seconds=0.5, record=False, node_overrides=over) as loop:
-        assert loop.wiring.controller_inputs == ("joint_states",)
+        assert loop.controller_inputs == ("joint_states",)
         loop.run()
-        tr = megatorque_trace(loop, cfg)
+        tr = trace_from_logs(run_logs(loop), cfg)
     off = run_closed_loop(cfg, "ideal")
     assert np.array_equal(tr.q, off.q) and np.array_equal(tr.tau_cmd, off.tau_cmd)

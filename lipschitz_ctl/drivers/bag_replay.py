@@ -9,6 +9,7 @@ were applied live are in the recorded joint states.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,40 @@ from msg_utils.topics import GROUND_TRUTH, JOINT_STATES
 
 from ..errors import BagError, DriverError
 from .base import FloatArray, JointLimits, JointReading, LifecycleDriver
+
+
+@dataclass
+class JointStateArrays:
+    """A bag's joint states in time order, joints in the expected order: stamps (N,), arrays (N, n)."""
+
+    stamp: FloatArray
+    position: FloatArray
+    velocity: FloatArray
+    effort: FloatArray
+
+
+def joint_state_arrays(bag: Path | str, messages: Sequence[bags.RawMessage],
+                       joint_names: Sequence[str]) -> JointStateArrays:
+    """Decode every ``/joint_states`` message of ``messages`` in one batch, sorted by stamp (stable).
+
+    Raises
+    ------
+    BagError
+        No joint states, undecodable ones, or joints other than ``joint_names``.
+    """
+    states = [m.data for m in messages if m.topic == JOINT_STATES]
+    if not states:
+        raise BagError(f"bag {bag} holds no {JOINT_STATES} messages")
+    try:
+        batch = decode_joint_states(states)
+    except MalformedMessageError as exc:
+        raise BagError(f"bag {bag}: {JOINT_STATES} cannot be decoded ({exc})") from exc
+    if set(batch.names) != set(joint_names):
+        raise BagError(f"bag {bag} records joints {list(batch.names)}, expected {list(joint_names)}")
+    order = np.array([batch.names.index(n) for n in joint_names], dtype=np.intp)
+    idx = np.argsort(batch.stamp, kind="stable")
+    rows = np.ix_(idx, order)
+    return JointStateArrays(batch.stamp[idx], batch.position[rows], batch.velocity[rows], batch.effort[rows])
 
 
 class BagReplayDriver(LifecycleDriver):
@@ -77,21 +112,11 @@ class BagReplayDriver(LifecycleDriver):
         else:
             rec = bags.read_raw(self.bag, [JOINT_STATES, GROUND_TRUTH], recover=self.recover)
             messages, self.complete = rec.messages, rec.complete
-        states = [m.data for m in messages if m.topic == JOINT_STATES]
-        if not states:
-            raise BagError(f"bag {self.bag} holds no {JOINT_STATES} messages")
-        try:
-            batch = decode_joint_states(states)
-        except MalformedMessageError as exc:
-            raise BagError(f"bag {self.bag}: {JOINT_STATES} cannot be decoded ({exc})") from exc
-        if set(batch.names) != set(self.joint_names):
-            raise BagError(f"bag {self.bag} records joints {list(batch.names)}, expected {list(self.joint_names)}")
-        order = [batch.names.index(n) for n in self.joint_names]
-        self.batch = batch
+        js = joint_state_arrays(self.bag, messages, self.joint_names)
+        self.batch = js
         self.samples = [
-            JointSample(self.joint_names, batch.position[i, order], batch.velocity[i, order],
-                        batch.effort[i, order], float(batch.stamp[i]))
-            for i in np.argsort(batch.stamp, kind="stable")
+            JointSample(self.joint_names, js.position[i], js.velocity[i], js.effort[i], float(js.stamp[i]))
+            for i in range(js.stamp.size)
         ]
         for m in messages:
             if not self.with_truth or m.topic != GROUND_TRUTH:

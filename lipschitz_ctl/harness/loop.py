@@ -17,12 +17,12 @@ from types import TracebackType
 from typing import Any
 
 from ..errors import LipschitzCtlError
-from ..nodes.adapters import wiring
 from ..nodes.controller import ControllerNode
 from ..nodes.estimator import EstimatorNode
 from ..nodes.observer import ObserverNode
 from ..nodes.plant import PlantNode
 from ..nodes.recorder import RecorderNode, default_bag_name
+from ..runtime.registry import get_runtime
 from .params import as_overrides, node_parameters
 from .ros_env import ros_context
 
@@ -59,8 +59,12 @@ class Loop:
         self.scenario = scenario
         self.cfg = cfg
         self.opts = opts
+        self.runtime = get_runtime(scenario)
+        self.setup = self.runtime.setup(cfg)  # one design for every node of the run
         self.law = str(node_parameters(scenario, "controller", opts.node_overrides.get("controller")).get("law", ""))
-        self.wiring = wiring(scenario, cfg, law=self.law)
+        self.law_name = self.runtime.law_name(self.law)
+        self.controller_inputs = self.runtime.controller_inputs(self.law)
+        self.dt = self.setup.period
         self.nodes: dict[str, Any] = {}
         self._ctx_cm: Any = None
         self.context: Any = None
@@ -71,7 +75,7 @@ class Loop:
     # ------------------------------------------------------------------ build / teardown
     def log_capacity(self) -> int:
         """Rows the in-process logs keep: the whole run, or its last ``log_window_s``."""
-        return int(min(self.opts.seconds, self.opts.log_window_s) / self.wiring.dt) + 2
+        return int(min(self.opts.seconds, self.opts.log_window_s) / self.dt) + 2
 
     def _params(self, node: str, extra: Mapping[str, Any]) -> list[Any]:
         base = dict(extra)
@@ -86,7 +90,7 @@ class Loop:
         try:
             lock = self.opts.mode == "lockstep"
             common = {"mode": self.opts.mode, "use_sim_time": lock, "scenario": self.scenario}
-            kw = {"context": self.context, "cfg": self.cfg}
+            kw = {"context": self.context, "setup": self.setup}
             cap = self.log_capacity()
             self.nodes["plant"] = PlantNode(
                 **kw, log_capacity=cap, parameter_overrides=self._params(
@@ -96,7 +100,7 @@ class Loop:
             self.nodes["observer"] = ObserverNode(
                 **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("observer", common)
             )
-            if self.wiring.has_estimator:
+            if self.runtime.has_estimator:
                 self.nodes["estimator"] = EstimatorNode(
                     **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("estimator", common)
                 )
@@ -164,14 +168,14 @@ class Loop:
             ("plant /plant/ground_truth", n["plant"].pub_truth, rec),
             ("controller /joint_commands", n["controller"].pub, 1 + rec),
             ("observer /observer/state", n["observer"].pub,
-             rec + (1 if "observer" in self.wiring.controller_inputs else 0)),
+             rec + (1 if "observer" in self.controller_inputs else 0)),
         ]
         if n["plant"].pub_clock is not None:
             # every node with use_sim_time subscribes /clock through its TimeSource, the recorder records it too
             links.append(("plant /clock", n["plant"].pub_clock, len(n) - 1 + rec))
         if "estimator" in n:
             links.append(("estimator /estimator/estimate", n["estimator"].pub,
-                          rec + (1 if "estimate" in self.wiring.controller_inputs else 0)))
+                          rec + (1 if "estimate" in self.controller_inputs else 0)))
         for name, node in n.items():
             if hasattr(node, "health"):
                 links.append((f"{name} /diagnostics", node.health.pub, rec))

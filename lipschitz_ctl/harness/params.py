@@ -8,17 +8,14 @@ from typing import Any
 
 from ..config import config_dir, load_yaml
 from ..errors import ConfigError
+from ..runtime.registry import get_runtime
 
-#: Node-parameter file of each wired scenario (in config/).
-NODE_PARAM_FILES = {"megatorque": "megatorque_nodes.yaml", "flexible-link": "flexible_link_nodes.yaml"}
 SHARED_PARAM_FILE = "ros.yaml"
 
 
 def node_params_file(scenario: str) -> Path:
-    """``config/<scenario>_nodes.yaml``."""
-    if scenario not in NODE_PARAM_FILES:
-        raise ConfigError(f"no node parameter file for scenario {scenario!r}; known {sorted(NODE_PARAM_FILES)}")
-    return config_dir() / NODE_PARAM_FILES[scenario]
+    """The scenario runtime's node-parameter file in ``config/`` (``ScenarioRuntime.node_params_file``)."""
+    return config_dir() / get_runtime(scenario).node_params_file
 
 
 def load_ros_params(path: Path) -> dict[str, dict[str, Any]]:

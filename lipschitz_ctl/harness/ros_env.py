@@ -8,6 +8,11 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from ..nodes.dds_transport import isolate_discovery
+
+__all__ = ["default_domain_id", "domain_busy", "domain_lease", "isolate_discovery", "reserve_domain_id",
+           "ros_context"]
+
 #: Domain IDs usable on Linux with Fast DDS's default port mapping.
 MAX_DOMAIN_ID = 101
 
@@ -116,11 +121,6 @@ def domain_lease() -> Iterator[int]:
             f.close()  # releases the lock
         return
     raise RuntimeError(f"every ROS domain id 1..{MAX_DOMAIN_ID} is reserved by another process")
-
-
-def isolate_discovery() -> None:
-    """Keep DDS discovery on this machine (unless the caller chose otherwise)."""
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
 @contextmanager

@@ -21,12 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from msg_utils.conversions import JointSample, make_array, read_array
+from msg_utils.codec import Layout
+from msg_utils.conversions import JointSample
 from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import ESTIMATE, JOINT_COMMANDS, OBSERVER_STATE
 
 from ..errors import ConfigError, ValidationError
-from .adapters import ARM_ESTIMATE_LABELS, ControlInputs, controller_law, make_control_law, make_observer, wiring
+from ..runtime.ticks import ControlInputs
 from .common import ParamSpec, in_range, limit_list
 from .sample_consumer import SampleConsumer
 
@@ -47,35 +48,41 @@ class ControllerNode(SampleConsumer):
         from std_msgs.msg import Float64MultiArray
 
         super().__init__(node_name, cfg=cfg, extra_params=CONTROLLER_PARAMS, **kwargs)
-        self.law_name = controller_law(self.scenario, self.p["law"])
-        self.wiring = wiring(self.scenario, self.cfg, law=self.law_name)
-        self.law = make_control_law(self.scenario, self.cfg, self.law_name)
-        limits = [float(v) for v in self.p["effort_limits"]] or list(self.wiring.effort_limits)
+        try:
+            self.law_name = self.runtime.law_name(str(self.p["law"]))
+        except ConfigError as exc:
+            raise ConfigError(f"node {self.get_name()}: parameter law: {exc}") from None
+        self.law = self.setup.law(self.law_name)
+        limits = [float(v) for v in self.p["effort_limits"]] or list(self.setup.effort_limits)
         if len(limits) != len(self.names):
             raise ConfigError(f"node {self.get_name()}: parameter effort_limits has {len(limits)} entries, "
                               f"the scenario has {len(self.names)} joints {list(self.names)}")
         self.limits = limits
-        self.inputs = self.wiring.controller_inputs
+        self.inputs = self.runtime.controller_inputs(self.law_name)
         self.pending: dict[float, dict[str, Any]] = {}
+        self.command_layout = Layout("joint command", self.names)
         self.pub = self.create_publisher(Float64MultiArray, JOINT_COMMANDS, self.qos(JOINT_COMMANDS))
         self.published = 0
         self.saturated = 0
         self.incomplete = 0
         self._gates = {"estimate": self.input_gate(ESTIMATE), "observer": self.input_gate(OBSERVER_STATE)}
-        self._labels: dict[str, tuple[str, ...]] = {}
+        self._layouts: dict[str, Layout] = {}
         if "estimate" in self.inputs:
-            self._labels["estimate"] = ARM_ESTIMATE_LABELS
+            if self.runtime.estimate_layout is None:
+                raise ConfigError(f"scenario {self.scenario!r}: law {self.law_name!r} needs an estimate the "
+                                  "runtime does not declare")
+            self._layouts["estimate"] = self.runtime.estimate_layout
             self.sub_est = self.create_subscription(
                 Float64MultiArray, ESTIMATE, lambda m: self._on_array("estimate", m), self.qos(ESTIMATE)
             )
         if "observer" in self.inputs:
-            self._labels["observer"] = make_observer(self.scenario, self.cfg).labels
+            self._layouts["observer"] = self.runtime.observer_layout
             self.sub_obs = self.create_subscription(
                 Float64MultiArray, OBSERVER_STATE, lambda m: self._on_array("observer", m), self.qos(OBSERVER_STATE)
             )
 
     def on_new_epoch(self) -> None:
-        self.law = make_control_law(self.scenario, self.cfg, self.law_name)
+        self.law = self.setup.law(self.law_name)
         self.pending.clear()
         for gate in self._gates.values():
             gate.reset()
@@ -86,7 +93,7 @@ class ControllerNode(SampleConsumer):
 
     def _on_array(self, key: str, msg: Any) -> None:
         try:
-            values, stamp = read_array(msg, self._labels[key])
+            values, stamp = self._layouts[key].decode(msg)  # by name
         except MalformedMessageError as exc:
             self.drops.drop(f"malformed_{key}", str(exc))
             return
@@ -133,18 +140,17 @@ class ControllerNode(SampleConsumer):
             self.drops.drop("no_origin", f"inputs stamped {stamp:.6f} before the experiment's origin")
             return
         inputs = ControlInputs(
-            t=t, dt=self.dt, joint_states=entry.get("joint_states"), estimate=entry.get("estimate"),
-            observer=entry.get("observer"),
+            joint_states=entry.get("joint_states"), estimate=entry.get("estimate"), observer=entry.get("observer"),
         )
         try:
-            effort = self.law.compute(inputs)
+            effort = self.law.update(t, self.dt, inputs)
         except ValidationError as exc:
             self.drops.drop("rejected_by_law", str(exc))
             return
         if not all(math.isfinite(v) for v in effort.tolist()):
             self.drops.drop("non_finite_output", f"control law returned {effort.tolist()}")
             return
-        self.pub.publish(make_array(self.names, self.saturate(effort), stamp))
+        self.pub.publish(self.command_layout.encode(self.saturate(effort), stamp))
         self.published += 1
         self.step_time_max = max(self.step_time_max, time.perf_counter() - t_start)
 

@@ -48,6 +48,11 @@ _SEGMENT_LOCK = re.compile(r"^(fastrtps|fastdds)_[0-9a-z]{16}_el$")
 _PORT_LOCK = re.compile(r"^((?:fastrtps|fastdds)_port\d{1,5})_(el|sl)$")
 
 
+def isolate_discovery() -> None:
+    """Keep DDS discovery on this machine (unless the caller chose otherwise)."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
 def udp_profile_env(env: Mapping[str, str], config_dir: Path) -> dict[str, str]:
     """The environment changes that make this process's Fast DDS participants UDPv4-only.
 

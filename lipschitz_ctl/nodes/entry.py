@@ -88,8 +88,7 @@ def _run(
     from rclpy.signals import SignalHandlerOptions
 
     from ..errors import LipschitzCtlError
-    from ..harness.ros_env import isolate_discovery
-    from .dds_transport import clean_stale_shm, use_udp_profile
+    from .dds_transport import clean_stale_shm, isolate_discovery, use_udp_profile
 
     args = list(sys.argv if argv is None else argv)
     isolate_discovery()

@@ -15,23 +15,22 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from msg_utils.conversions import JointSample, make_array
+from msg_utils.conversions import JointSample
 from msg_utils.topics import ESTIMATE
 
 from ..errors import ConfigError, ValidationError
 from ..runtime.ring import RingTable
-from .adapters import ESTIMATOR_METHODS, make_estimator
-from .common import ParamSpec, one_of
+from .common import ParamSpec
 from .sample_consumer import SampleConsumer
 
 ESTIMATOR_PARAMS = (
-    ParamSpec("method", "adaptive", "adaptive (5.93) | ls (5.50)-(5.53) | gradient (5.69) identification",
-              one_of(*ESTIMATOR_METHODS), read_only=True),
+    ParamSpec("method", "", "estimator of the scenario's runtime ('' = its first); megatorque: adaptive (5.93) | "
+              "ls (5.50)-(5.53) | gradient (5.69) identification", read_only=True),
 )
 
 
 class EstimatorNode(SampleConsumer):
-    """Runs the scenario's estimator ``step()`` once per joint state.
+    """Runs the scenario's estimator ``update()`` once per joint state.
 
     ``keep_log`` keeps the last ``log_capacity`` published estimates (the in-process harness reads them).
     """
@@ -41,31 +40,32 @@ class EstimatorNode(SampleConsumer):
         from std_msgs.msg import Float64MultiArray
 
         super().__init__(node_name, cfg=cfg, extra_params=ESTIMATOR_PARAMS, **kwargs)
-        self.method = str(self.p["method"])
+        try:
+            self.method = self.runtime.estimator_method(str(self.p["method"]))
+        except ConfigError as exc:
+            raise ConfigError(f"node {self.get_name()}: parameter method: {exc}") from None
         self.estimator = self._make()
         self.pub = self.create_publisher(Float64MultiArray, ESTIMATE, self.qos(ESTIMATE))
         self.published = 0
         self.keep_log = keep_log
-        self.history = RingTable([("stamp", 1), ("values", len(self.estimator.labels))], max(1, log_capacity))
+        self.layout = self.estimator.layout
+        self.history = RingTable([("stamp", 1), ("values", len(self.layout))], max(1, log_capacity))
         self.rejected = 0
 
     def _make(self) -> Any:
-        est = make_estimator(self.scenario, self.cfg, self.method)
-        if est is None:
-            raise ConfigError(f"scenario {self.scenario!r} has no parameter estimator")
-        return est
+        return self.setup.estimator(self.method, self.p)
 
     def on_new_epoch(self) -> None:
         self.estimator = self._make()
 
     def on_sample(self, t: float, sample: JointSample) -> None:
         try:
-            values = self.estimator.step(t, self.dt, sample)
+            values = self.estimator.update(t, self.dt, sample)
         except ValidationError as exc:
             self.rejected += 1
             self.drops.drop("rejected_by_estimator", str(exc))
             return
-        self.pub.publish(make_array(self.estimator.labels, values, sample.stamp))
+        self.pub.publish(self.layout.encode(values, sample.stamp))
         self.published += 1
         if self.keep_log:
             self.history.append([sample.stamp, *values.tolist()])

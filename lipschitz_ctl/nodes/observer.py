@@ -12,12 +12,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from msg_utils.conversions import JointSample, make_array
+from msg_utils.conversions import JointSample
 from msg_utils.topics import OBSERVER_STATE
 
 from ..errors import ValidationError
 from ..runtime.ring import RingTable
-from .adapters import make_observer
 from .common import ParamSpec, in_range
 from .sample_consumer import SampleConsumer
 
@@ -32,7 +31,7 @@ OBSERVER_PARAMS = (
 
 
 class ObserverNode(SampleConsumer):
-    """Runs the scenario's observer ``step()`` once per joint state.
+    """Runs the scenario's observer ``update()`` once per joint state.
 
     ``keep_log`` keeps the last ``log_capacity`` published states (the in-process harness reads them).
     """
@@ -46,29 +45,29 @@ class ObserverNode(SampleConsumer):
         self.pub = self.create_publisher(Float64MultiArray, OBSERVER_STATE, self.qos(OBSERVER_STATE))
         self.published = 0
         self.keep_log = keep_log
-        self.history = RingTable([("stamp", 1), ("values", len(self.observer.labels))], max(1, log_capacity))
+        self.layout = self.runtime.observer_layout
+        self.history = RingTable([("stamp", 1), ("values", len(self.layout))], max(1, log_capacity))
         self.resets_before = 0
 
     def _make(self) -> Any:
-        return make_observer(self.scenario, self.cfg, max_periods=int(self.p["max_gap_periods"]),
-                             bandwidth=float(self.p["velocity_bandwidth"]), use_model=bool(self.p["use_model"]))
+        return self.setup.observer(self.p)
 
     def on_new_epoch(self) -> None:
-        self.resets_before += self.observer.resets
+        self.resets_before += int(getattr(self.observer, "resets", 0))
         self.observer = self._make()
 
     def on_sample(self, t: float, sample: JointSample) -> None:
         try:
-            values = self.observer.step(t, self.dt, sample)
+            values = self.observer.update(t, self.dt, sample)
         except ValidationError as exc:
             self.drops.drop("rejected_by_observer", str(exc))
             return
-        self.pub.publish(make_array(self.observer.labels, values, sample.stamp))
+        self.pub.publish(self.layout.encode(values, sample.stamp))
         self.published += 1
         if self.keep_log:
             self.history.append([sample.stamp, *values.tolist()])
 
     def health_values(self) -> dict[str, Any]:
         out = super().health_values()
-        out.update(observer_resets=self.resets_before + self.observer.resets)
+        out.update(observer_resets=self.resets_before + int(getattr(self.observer, "resets", 0)))
         return out

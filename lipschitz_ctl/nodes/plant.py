@@ -60,7 +60,6 @@ from ..runtime.command_policy import CommandPolicy, CommandPolicyConfig, overspe
 from ..runtime.health import ERROR, WARN, FrequencyStatus, Status
 from ..runtime.origin import new_epoch
 from ..runtime.ring import LatencyHistogram, RingTable
-from .adapters import make_driver
 from .common import (
     ParamSpec,
     in_range,
@@ -222,9 +221,7 @@ class PlantNode(SuiteNode):
         super().__init__(node_name, cfg=cfg, extra_params=PLANT_PARAMS, **kwargs)
         rate = float(self.p["rate_hz"]) or 1.0 / self.dt
         self.period = 1.0 / rate
-        self.driver = driver if driver is not None else make_driver(
-            self.scenario, self.cfg, velocity_trip_rev_s=float(self.p["velocity_trip_rev_s"])
-        )
+        self.driver = driver if driver is not None else self.setup.driver(self.p)
         self.names = self.driver.joint_names
         self.n = len(self.names)
         self.policy = CommandPolicy(CommandPolicyConfig(

@@ -41,7 +41,7 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
         from std_msgs.msg import Header
 
         super().__init__(name, cfg=cfg, extra_params=extra_params, **kwargs)
-        self.names = self.wiring.joint_names
+        self.names = self.runtime.joint_names
         self.gate = self.input_gate(JOINT_STATES)
         self.origin = OriginTracker(lockstep=self.lockstep)
         rate = 1.0 / self.dt

@@ -18,9 +18,11 @@ from msg_utils.qos import topic_qos
 from msg_utils.topics import DIAGNOSTICS
 
 from ..config import load_scenario_config
+from ..errors import ConfigError
 from ..runtime.admission import AdmissionPolicy, InputGate
 from ..runtime.health import DropWindow, Status, worst
-from .adapters import SCENARIOS, ScenarioWiring, wiring
+from ..runtime.registry import get_runtime, runtime_names
+from ..runtime.spec import RuntimeSetup, ScenarioRuntime
 from .common import (
     DropCounter,
     Health,
@@ -32,7 +34,7 @@ from .common import (
 from .readiness import MatchReporter
 
 COMMON_PARAMS = (
-    ParamSpec("scenario", "megatorque", "thesis example to run", one_of(*SCENARIOS), read_only=True),
+    ParamSpec("scenario", "megatorque", "thesis example to run", one_of(*runtime_names()), read_only=True),
     ParamSpec("config_file", "", "scenario YAML ('' = config/<scenario>.yaml)", read_only=True),
     ParamSpec("mode", "realtime", "realtime (wall clock) or lockstep (plant owns /clock)",
               one_of("realtime", "lockstep"), read_only=True),
@@ -62,6 +64,10 @@ class SuiteNode(Node):
     cfg
         The scenario mapping; None loads ``config_file`` or ``config/<scenario>.yaml``
         (what a node started by ``ros2 run`` does).
+    setup
+        The scenario's runtime bound to ``cfg`` (:class:`~lipschitz_ctl.runtime.spec.RuntimeSetup`);
+        the in-process harness passes one to every node so the design is computed once per run.
+        None: looked up by the ``scenario`` parameter (:mod:`lipschitz_ctl.runtime.registry`).
     extra_params
         The node's own :class:`ParamSpec` list.
     kwargs
@@ -73,18 +79,25 @@ class SuiteNode(Node):
         name: str,
         *,
         cfg: Mapping[str, Any] | None = None,
+        setup: RuntimeSetup | None = None,
         extra_params: Sequence[ParamSpec] = (),
         **kwargs: Any,
     ) -> None:
         super().__init__(name, **kwargs)
         self.p = declare_validated(self, [*COMMON_PARAMS, *extra_params])
-        if cfg is None:
-            cfg = load_scenario_config(self.p["scenario"], config_file=self.p["config_file"] or None)
-        self.cfg: Mapping[str, Any] = cfg
         self.scenario: str = self.p["scenario"]
+        if setup is None:
+            if cfg is None:
+                cfg = load_scenario_config(self.scenario, config_file=self.p["config_file"] or None)
+            setup = get_runtime(self.scenario).setup(cfg)
+        elif setup.runtime.name != self.scenario:
+            raise ConfigError(f"node {name}: parameter scenario is {self.scenario!r}, its runtime setup is for "
+                              f"{setup.runtime.name!r}")
+        self.setup: RuntimeSetup = setup
+        self.runtime: ScenarioRuntime = setup.runtime
+        self.cfg: Mapping[str, Any] = setup.cfg
         self.mode: str = self.p["mode"]
-        self.wiring: ScenarioWiring = wiring(self.scenario, cfg)
-        self.dt = self.wiring.dt
+        self.dt = setup.period
         self.drops = DropCounter(self.get_logger())
         self._drop_window = DropWindow()
         self.health = Health(

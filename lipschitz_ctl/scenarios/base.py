@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..runtime.spec import ScenarioRuntime
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,6 @@ class CliOption:
 #: A design step returns one JSON-able mapping, or a list of them (one per case, e.g. Example 4.1).
 DesignFn = Callable[[Mapping[str, Any]], dict[str, Any] | list[dict[str, Any]]]
 SimulateFn = Callable[[Mapping[str, Any], Path | None], ScenarioResult]
-RunFn = Callable[..., ScenarioResult]
 
 
 @dataclass(frozen=True)
@@ -116,8 +116,10 @@ class Scenario:
         ``simulate(cfg, out_dir) -> ScenarioResult`` (offline), or ``None``;
         ``out_dir=None`` computes the metrics without writing figures. A
         simulation runs the scenario's whole design step itself.
-    run
-        ``run(cfg, out_dir, *, mode, seconds, bag_dir) -> ScenarioResult`` over ROS, or ``None``.
+    runtime
+        The scenario's ROS runtime (:class:`~lipschitz_ctl.runtime.spec.ScenarioRuntime`, also
+        registered under the entry-point group ``lipschitz_ctl.runtimes``), or ``None``:
+        ``lipschitz-ctl run`` runs it through the harness.
     options
         Extra CLI flags mapping to configuration keys.
     report_variants
@@ -130,7 +132,7 @@ class Scenario:
     section: str
     design: DesignFn | None = None
     simulate: SimulateFn | None = None
-    run: RunFn | None = None
+    runtime: ScenarioRuntime | None = None
     options: Sequence[CliOption] = ()
     report_variants: Sequence[tuple[str, Sequence[str]]] = ()
 
@@ -181,25 +183,3 @@ def require_keys(cfg: Mapping[str, Any], keys: Sequence[str], where: str) -> Non
     missing = [k for k in keys if k not in cfg]
     if missing:
         raise ConfigError(f"{where}: missing keys {missing}")
-
-
-def ros_run(name: str) -> RunFn:
-    """A ``Scenario.run`` that runs scenario ``name`` over ROS through the in-process harness.
-
-    The harness (``lipschitz_ctl.harness.run_scenario``) is imported lazily so
-    that listing scenarios or running offline never imports rclpy.
-    """
-
-    def _run(
-        cfg: Mapping[str, Any],
-        out_dir: Path,
-        *,
-        mode: str = "lockstep",
-        seconds: float | None = None,
-        bag_dir: Path | None = None,
-    ) -> ScenarioResult:
-        from ..harness import run_scenario
-
-        return run_scenario(name, cfg, out_dir, mode=mode, seconds=seconds, bag_dir=bag_dir)
-
-    return _run

@@ -31,8 +31,10 @@ from ..design.lipschitz_design import (
 from ..estimation.lipschitz_observer import LipschitzObserver
 from ..integrators import rk4_step
 from ..models.flexible_link import FlexibleLinkModel
+from ..pipelines.flexible_link import FLEXIBLE_LINK_OBSERVER
+from ..runtime.spec import LawSpec, RunFn, RunLogs, RuntimeSetup, ScenarioRuntime
 from ..validation import as_vector
-from .base import Comparison, Scenario, ScenarioResult, ros_run
+from .base import Comparison, Scenario, ScenarioResult
 
 FloatArray = NDArray[np.float64]
 NAME = "flexible-link"
@@ -313,6 +315,90 @@ def simulate(cfg: Mapping[str, Any], out: Path | None) -> ScenarioResult:
     return ScenarioResult(metrics=metrics, comparison=comparison, figures=figures)
 
 
+# ------------------------------------------------------------------------------ over ROS
+def _driver(setup: RuntimeSetup, params: Mapping[str, Any]) -> Any:
+    """The flexible link (2.59) integrated with ``sim.plant_substeps`` RK4 steps per period; y = [θ_m, ω_m]."""
+    import math
+
+    from ..drivers.simulated_model import SimulatedModelDriver
+    from ..models.flexible_link import STATE_NAMES
+
+    cfg = setup.cfg
+    model = FlexibleLinkModel.from_config(get(cfg, "model"))  # the plant needs no design
+    return SimulatedModelDriver(
+        model.rhs, model.C, get(cfg, "sim.x0"), joint_names=RUNTIME.joint_names, position_rows=[0],
+        velocity_rows=[1], effort_limits=[math.inf], dt=setup.period, substeps=int(get(cfg, "sim.plant_substeps")),
+        state_labels=STATE_NAMES,
+    )
+
+
+def _observer(setup: RuntimeSetup, params: Mapping[str, Any]) -> Any:
+    """Observer (2.50) with the run's design (observer parameter ``max_gap_periods``)."""
+    from ..pipelines.flexible_link import FlexibleLinkObserver
+
+    x_hat0 = np.asarray(get(setup.cfg, "sim.xhat0"), dtype=float)
+    return FlexibleLinkObserver(make_controller(setup.design, x_hat0).observer,
+                                max_periods=int(params.get("max_gap_periods", 50)))
+
+
+def _output_feedback_law(setup: RuntimeSetup) -> Any:
+    from ..pipelines.flexible_link import OutputFeedbackLaw
+
+    return OutputFeedbackLaw(make_controller(setup.design, np.zeros(4)))
+
+
+def trajectory_from_logs(logs: RunLogs) -> Trajectory:
+    """The offline ``Trajectory`` (t, x, x̂, u) of one ROS run (x̂ NaN where the observer published nothing)."""
+    n = len(logs.stamp)
+    x_hat, _ = RunLogs.aligned(logs.observer, logs.stamp, len(logs.observer_layout))
+    return Trajectory(t=logs.t, x=np.asarray(logs.truth, dtype=float), x_hat=x_hat,
+                      u=np.asarray(logs.commanded[:n], dtype=float))
+
+
+def ros_result(run: RunFn, cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
+    """Example 2.1 over ROS: the output-feedback loop at the nodes' rate (Figures 2.3-2.4 from the run)."""
+    main = run()
+    traj = trajectory_from_logs(main.logs)
+    metrics = {"output_feedback": trajectory_metrics(traj, float(get(cfg, "sim.settle_fraction"))), **main.timing}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    result = ScenarioResult(metrics=metrics, figures=flexible_link_figures({"output_feedback": traj}, out_dir))
+    if main.bag is not None:
+        result.artifacts["bag"] = main.bag
+    return result
+
+
+def replay_errors(logs: RunLogs) -> dict[str, Any]:
+    """Replayed x̂ against a bag's ground truth x: ``x_hat_error_initial`` and ``x_hat_error_final`` (2-norm)."""
+    from ..models.flexible_link import STATE_NAMES
+
+    if not len(logs.stamp) or not logs.observer:
+        return {}
+    O = np.array([logs.observer[s] for s in logs.stamp.tolist()])
+    X = logs.truth_columns(STATE_NAMES)
+    x_hat = logs.observer_layout.fields(O, FLEXIBLE_LINK_OBSERVER.labels)
+    return {"x_hat_error_final": float(np.linalg.norm(x_hat[-1] - X[-1])),
+            "x_hat_error_initial": float(np.linalg.norm(x_hat[0] - X[0]))}
+
+
+#: The ROS runtime of Example 2.1 (entry point ``lipschitz_ctl.runtimes: flexible-link``); the Sec. 2.5
+#: design is computed once per run (``prepare``) and shared by the plant, observer and controller.
+RUNTIME = ScenarioRuntime(
+    name=NAME,
+    joint_names=("motor",),
+    control_period=lambda cfg: float(get(cfg, "sim.dt")),
+    effort_limits=lambda cfg: (float("inf"),),
+    make_driver=_driver,
+    make_observer=_observer,
+    observer_layout=FLEXIBLE_LINK_OBSERVER,
+    laws={"output_feedback": LawSpec(_output_feedback_law, ("observer",), "u = -K x_hat (2.37)")},
+    node_params_file="flexible_link_nodes.yaml",
+    default_seconds=10.0,
+    ros_result=ros_result,
+    prepare=build_design,
+    replay_errors=replay_errors,
+)
+
+
 SCENARIOS = [
     Scenario(
         name=NAME,
@@ -320,6 +406,6 @@ SCENARIOS = [
         section="Example 2.1 (Sec. 2.6)",
         design=design,
         simulate=simulate,
-        run=ros_run(NAME),
+        runtime=RUNTIME,
     )
 ]

@@ -60,9 +60,8 @@ from numpy.typing import NDArray
 
 from .. import progress
 from ..config import get
-from ..controllers.mechanical import AdaptiveBaseController, IdealBaseController
 from ..errors import ConfigError
-from ..estimation.base_link_estimator import BaseLinkEstimator
+from ..models.base_link_regressor import BASE_LINK_COEFFS
 from ..models.megatorque import (
     MegatorqueParams,
     base_link_disturbance,
@@ -71,8 +70,9 @@ from ..models.megatorque import (
 )
 from ..models.megatorque_reference import DesiredTrajectory, ElbowTorqueSchedule
 from ..models.megatorque_sim import ArmSimulator
-from . import plotting
-from .base import Comparison, Scenario, ScenarioResult, ros_run
+from ..pipelines.megatorque import ARM_ESTIMATE, ARM_OBSERVER, THETA_STAR
+from ..runtime.spec import LawSpec, RunFn, RunLogs, RuntimeSetup, ScenarioRuntime
+from .base import Comparison, Scenario, ScenarioResult
 
 FloatArray = NDArray[np.float64]
 NAME = "megatorque"
@@ -127,6 +127,12 @@ def _ticks(cfg: Mapping[str, Any]) -> tuple[float, int]:
 def run_closed_loop(cfg: Mapping[str, Any], kind: Kind = "adaptive") -> ClosedLoopTrace:
     """Run the 2-ms loop of the module docstring offline for ``sim.t_final`` seconds.
 
+    The estimator and the control law are the tick pipeline the nodes run
+    (:mod:`lipschitz_ctl.pipelines.megatorque`, built by :data:`RUNTIME`): each tick hands them
+    the joint sample the plant node would publish (quantized positions, drive velocities, the
+    effort applied over the period that ended), so a lockstep ROS run reproduces this loop bit
+    for bit by construction.
+
     Parameters
     ----------
     cfg
@@ -136,14 +142,17 @@ def run_closed_loop(cfg: Mapping[str, Any], kind: Kind = "adaptive") -> ClosedLo
     """
     if kind not in ("adaptive", "ideal"):
         raise ConfigError(f"controller kind must be 'adaptive' or 'ideal', got {kind!r}")
+    from msg_utils.conversions import JointSample
+
+    from ..runtime.ticks import ControlInputs
+
     params = MegatorqueParams.from_config(cfg)
     sim = ArmSimulator.from_config(cfg)
     traj = DesiredTrajectory.from_config(cfg)
-    elbow = ElbowTorqueSchedule.from_config(cfg)
     dt, n = _ticks(cfg)
-    estimator = BaseLinkEstimator.from_config(cfg) if kind == "adaptive" else None
-    adaptive = AdaptiveBaseController.from_config(cfg) if kind == "adaptive" else None
-    ideal = IdealBaseController.from_config(cfg) if kind == "ideal" else None
+    setup = RUNTIME.setup(cfg)
+    estimator = setup.estimator("adaptive") if kind == "adaptive" else None
+    law = setup.law(kind)
 
     t = np.arange(n, dtype=float) * dt
     x = np.zeros((n, 4))
@@ -152,29 +161,32 @@ def run_closed_loop(cfg: Mapping[str, Any], kind: Kind = "adaptive") -> ClosedLo
     tau = np.zeros((n, 2))
     th = np.zeros((n, 6)) if estimator is not None else None
     ts = np.zeros((n, 4)) if estimator is not None else None
-    lim1, lim2 = params.tau_max
+    lim = np.asarray(params.tau_max, dtype=float)
+    lim1 = float(lim[0])
+    applied = np.zeros(2)  # over the period before t_0: nothing
+    names = RUNTIME.joint_names
     for k in range(n):
         tk = float(t[k])
         x[k] = sim.state  # true state at t_k
         q, v = sim.measure()  # (1)
         qm[k] = q
         vm[k] = v
-        tau2 = elbow(tk)
-        if estimator is not None and adaptive is not None and th is not None and ts is not None:
-            est = estimator.step(tk, dt, q[0], v[0])  # (2)
-            tau1 = adaptive.step(tk, dt, q[0], v[0], est)  # (3)
-            th[k] = est.theta_hat
-            ts[k] = est.theta_star
-        else:
-            assert ideal is not None
-            tau1 = ideal.step(tk, dt, q[0], v[0], q[1], v[1], tau2)  # (3)
+        sample = JointSample(names, np.asarray(q, dtype=float), np.asarray(v, dtype=float), applied, tk)
+        inputs = ControlInputs(joint_states=sample)
+        if estimator is not None and th is not None and ts is not None:
+            inputs.estimate = estimator.update(tk, dt, sample)  # (2)
+            th[k] = ARM_ESTIMATE.fields(inputs.estimate, BASE_LINK_COEFFS)
+            ts[k] = ARM_ESTIMATE.fields(inputs.estimate, THETA_STAR)
+        tau1, tau2 = law.update(tk, dt, inputs).tolist()  # (3)
         # the controller node saturates what it publishes at the drive's limits; so does this loop
         tau1 = lim1 if tau1 > lim1 else (-lim1 if tau1 < -lim1 else tau1)
         tau[k, 0] = tau1
         tau[k, 1] = tau2
+        applied = np.clip(tau[k], -lim, lim)  # what the drive applies (and reports in the next sample)
         sim.step((tau1, tau2), dt)  # (4)
-    applied = np.column_stack([np.clip(tau[:, 0], -lim1, lim1), np.clip(tau[:, 1], -lim2, lim2)])
+    applied_all = np.column_stack([np.clip(tau[:, 0], -lim[0], lim[0]), np.clip(tau[:, 1], -lim[1], lim[1])])
     qd_des = traj.amplitude * np.sin(traj.omega * t)
+    inner = estimator.inner if estimator is not None else None  # type: ignore[attr-defined]
     return ClosedLoopTrace(
         t=t,
         q=x[:, :2].copy(),
@@ -183,13 +195,13 @@ def run_closed_loop(cfg: Mapping[str, Any], kind: Kind = "adaptive") -> ClosedLo
         qd_meas=vm,
         qd1_desired=qd_des,
         tau_cmd=tau,
-        tau_applied=applied,
+        tau_applied=applied_all,
         I_true=np.asarray(base_link_inertia(params, x[:, 1]), dtype=float),
-        d_true=np.asarray(base_link_disturbance(params, x[:, 1], x[:, 2], x[:, 3], applied[:, 1]), dtype=float),
+        d_true=np.asarray(base_link_disturbance(params, x[:, 1], x[:, 2], x[:, 3], applied_all[:, 1]), dtype=float),
         theta_hat=th,
         theta_star=ts,
-        resets=estimator.resets if estimator is not None else 0,
-        retractions=estimator.projection.retractions if estimator is not None else 0,
+        resets=inner.resets if inner is not None else 0,
+        retractions=inner.projection.retractions if inner is not None else 0,
     )
 
 
@@ -366,6 +378,8 @@ def _with_gamma1(cfg: Mapping[str, Any], gamma1: Any) -> dict[str, Any]:
 
 
 def _figures(cfg: Mapping[str, Any], ad: ClosedLoopTrace, ideal: ClosedLoopTrace, out: Path) -> list[Path]:
+    from . import plotting  # matplotlib: only when figures are drawn (not in the nodes, which load RUNTIME)
+
     t = ad.t
     assert ad.theta_hat is not None and ad.theta_star is not None
     th, ts = ad.theta_hat, ad.theta_star
@@ -532,12 +546,212 @@ def simulate(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResult:
     return ScenarioResult(metrics=metrics, comparison=comparison, figures=figures, notes=notes)
 
 
+# ------------------------------------------------------------------------------ over ROS
+def _driver(setup: RuntimeSetup, params: Mapping[str, Any]) -> Any:
+    """The simulated arm behind the drive (plant parameter ``velocity_trip_rev_s``: 0 = rated 3 rev/s)."""
+    from ..drivers.megatorque import SimulatedMegatorque
+
+    cfg = setup.cfg
+    trip = float(params.get("velocity_trip_rev_s", 0.0)) or float(get(cfg, "drive.max_speed_rev_s"))
+    return SimulatedMegatorque(ArmSimulator.from_config(cfg), get(cfg, "sim.x0"), dt=setup.period,
+                               effort_limits=get(cfg, "arm.tau_max"), velocity_trip=trip * 2.0 * np.pi)
+
+
+def _observer(setup: RuntimeSetup, params: Mapping[str, Any]) -> Any:
+    """The joint-velocity observer (observer parameters velocity_bandwidth, use_model, max_gap_periods)."""
+    from ..estimation.joint_velocity_observer import JointVelocityObserver
+    from ..pipelines.megatorque import ArmVelocityObserver
+
+    inner = JointVelocityObserver.from_config(setup.cfg, bandwidth=float(params.get("velocity_bandwidth", 60.0)),
+                                              use_model=bool(params.get("use_model", True)))
+    return ArmVelocityObserver(inner, max_periods=int(params.get("max_gap_periods", 50)))
+
+
+def _adaptive_estimator(setup: RuntimeSetup, params: Mapping[str, Any]) -> Any:
+    """Projected gradient (5.93) with resetting (5.96)."""
+    from ..estimation.base_link_estimator import BaseLinkEstimator
+    from ..pipelines.megatorque import ArmEstimator
+
+    return ArmEstimator(BaseLinkEstimator.from_config(setup.cfg))
+
+
+def _identifier(algorithm: Literal["ls", "gradient"]) -> Any:
+    def make(setup: RuntimeSetup, params: Mapping[str, Any]) -> Any:
+        """Identification by modified LS (5.50)-(5.53) or gradient (5.69) (config section ``identification``)."""
+        from ..estimation.base_link_identification import BaseLinkIdentifier
+        from ..pipelines.megatorque import ArmIdentifier
+
+        return ArmIdentifier(BaseLinkIdentifier.from_config(setup.cfg, algorithm=algorithm))
+
+    return make
+
+
+def _adaptive_law(setup: RuntimeSetup) -> Any:
+    from ..controllers.mechanical import AdaptiveBaseController
+    from ..pipelines.megatorque import ArmAdaptiveLaw
+
+    return ArmAdaptiveLaw(AdaptiveBaseController.from_config(setup.cfg), ElbowTorqueSchedule.from_config(setup.cfg))
+
+
+def _ideal_law(setup: RuntimeSetup) -> Any:
+    from ..controllers.mechanical import IdealBaseController
+    from ..pipelines.megatorque import ArmIdealLaw
+
+    return ArmIdealLaw(IdealBaseController.from_config(setup.cfg), ElbowTorqueSchedule.from_config(setup.cfg))
+
+
+def trace_from_logs(logs: RunLogs, cfg: Mapping[str, Any]) -> ClosedLoopTrace:
+    """The offline ``ClosedLoopTrace`` of what the plant and the estimator logged in one ROS run."""
+    n = len(logs.stamp)
+    q = logs.truth_columns(("q[0]", "q[1]"))
+    qd = logs.truth_columns(("qd[0]", "qd[1]"))
+    t = logs.t
+    tau_cmd = np.asarray(logs.commanded[:n], dtype=float)
+    params = MegatorqueParams.from_config(cfg)
+    applied = np.clip(tau_cmd, -np.asarray(params.tau_max), np.asarray(params.tau_max))
+    traj = DesiredTrajectory.from_config(cfg)
+    th = ts = None
+    if logs.estimate_layout is not None and logs.estimates:
+        rows, found = RunLogs.aligned(logs.estimates, logs.stamp, len(logs.estimate_layout))
+        if found == n:
+            th = logs.estimate_layout.fields(rows, BASE_LINK_COEFFS)
+            ts = logs.estimate_layout.fields(rows, THETA_STAR)
+    return ClosedLoopTrace(
+        t=t, q=q, qd=qd, q_meas=np.asarray(logs.position, dtype=float), qd_meas=np.asarray(logs.velocity, dtype=float),
+        qd1_desired=traj.amplitude * np.sin(traj.omega * t), tau_cmd=tau_cmd, tau_applied=applied,
+        I_true=np.asarray(base_link_inertia(params, q[:, 1]), dtype=float),
+        d_true=np.asarray(base_link_disturbance(params, q[:, 1], qd[:, 0], qd[:, 1], applied[:, 1]), dtype=float),
+        theta_hat=th, theta_star=ts,
+    )
+
+
+def observer_velocity_errors(logs: RunLogs) -> dict[str, Any]:
+    """RMS velocity error vs the true q̇ of the observer and of the drive (after the first 0.1 s)."""
+    if "qd[0]" not in logs.truth_labels or not logs.observer:
+        return {}
+    qd_true = logs.truth_columns(("qd[0]", "qd[1]"))
+    idx = [i for i, s in enumerate(logs.stamp.tolist()) if s in logs.observer]
+    rows = np.array([logs.observer[float(logs.stamp[i])] for i in idx])
+    qd_obs = logs.observer_layout.fields(rows, ("qd_hat[0]", "qd_hat[1]"))
+    qd_drive = np.asarray(logs.velocity, dtype=float)[idx]
+    skip = round(0.1 / logs.dt)
+    e_obs = qd_obs[skip:] - qd_true[idx][skip:]
+    e_drv = qd_drive[skip:] - qd_true[idx][skip:]
+    rms_o = np.sqrt(np.mean(e_obs**2, axis=0))
+    rms_d = np.sqrt(np.mean(e_drv**2, axis=0))
+    return {
+        "velocity_rms_error_observer": rms_o.tolist(),
+        "velocity_rms_error_drive": rms_d.tolist(),
+        "velocity_error_ratio_drive_over_observer": (rms_d / rms_o).tolist(),
+    }
+
+
+def law_metrics(logs: RunLogs, cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """The offline simulation's keys for the law that ran, from one ROS run's logs."""
+    tr = trace_from_logs(logs, cfg)
+    kind = RUNTIME.law_name(logs.law)
+    first_cycle = 2.0 if tr.t[-1] >= 2.0 else 0.0  # runs shorter than a cycle: judge all of it
+    metrics: dict[str, Any] = {kind: tracking_metrics(tr, after=first_cycle)}
+    after = tr.t >= first_cycle - 1e-12
+    if np.any(after):
+        metrics["I_mean"] = float(np.mean(tr.I_true[after]))
+        metrics["I_peak_to_peak"] = float(np.ptp(tr.I_true[after]))
+    metrics["elbow_peak_speed"] = float(np.max(np.abs(tr.qd_meas[:, 1])))
+    if tr.theta_star is not None and np.any(after):
+        metrics["I_hat_mean"] = float(np.mean(tr.theta_star[after, 0]))
+        metrics["d_hat_rms_error"] = float(np.sqrt(np.mean((tr.theta_star[after, 1] - tr.d_true[after]) ** 2)))
+        metrics["fc_hat_final"] = float(tr.theta_star[-1, 3])
+        metrics["fv_hat_final"] = float(tr.theta_star[-1, 2])
+    metrics["observer"] = observer_velocity_errors(logs)
+    return metrics
+
+
+#: Timing keys of the companion (ideal-law) run reported next to the main run's.
+COMPANION_TIMING = ("rate_hz", "missed_ticks", "latency_p50_ms", "latency_p99_ms", "latency_max_ms", "wall_time_s")
+
+
+def ros_result(run: RunFn, cfg: Mapping[str, Any], out_dir: Path) -> ScenarioResult:
+    """Sec. 5.2.3 over ROS: the adaptive run (recorded) and the ideal run, the offline metrics and figures.
+
+    A user-chosen single law (controller parameter ``law`` = ideal) reports that run's metrics only.
+    """
+    main = run()
+    progress.update(0.5, "megatorque: ideal-controller run")
+    if RUNTIME.law_name(main.law) != "adaptive":
+        single = ScenarioResult(metrics={**law_metrics(main.logs, cfg), **main.timing})
+        if main.bag is not None:
+            single.artifacts["bag"] = main.bag
+        return single
+    trace = trace_from_logs(main.logs, cfg)
+    ideal = run(overrides={"controller": {"law": "ideal"}}, record=False)
+    ideal_trace = trace_from_logs(ideal.logs, cfg)
+    metrics: dict[str, Any] = experiment_metrics(cfg, trace, ideal_trace)
+    metrics.update(main.timing)
+    metrics["observer"] = observer_velocity_errors(main.logs)
+    metrics["ideal_run"] = {k: ideal.timing.get(k) for k in COMPANION_TIMING}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures = experiment_figures(cfg, trace, ideal_trace, out_dir)
+    result = ScenarioResult(metrics=metrics, comparison=experiment_comparison(cfg, metrics), figures=figures)
+    if main.bag is not None:
+        result.artifacts["bag"] = main.bag
+    return result
+
+
+def replay_errors(logs: RunLogs) -> dict[str, Any]:
+    """Replayed estimates and observer velocities against a bag's ground truth (``lipschitz-ctl replay``).
+
+    ``I_hat_rms_error``, ``d_hat_rms_error`` after the first 2 s; ``velocity_rms_error_observer`` and
+    ``velocity_rms_error_drive`` (per joint) after the first 0.1 s.
+    """
+    out: dict[str, Any] = {}
+    if not len(logs.stamp):
+        return out
+    stamps = logs.stamp.tolist()
+    t = logs.stamp - logs.stamp[0]
+    after = t >= 2.0 - 1e-9
+    if logs.estimates and logs.estimate_layout is not None and np.any(after):
+        E = np.array([logs.estimates[s] for s in stamps])
+        truth = logs.truth_columns(("I", "d"))
+        est = logs.estimate_layout.fields(E, ("I_hat", "d_hat"))
+        for j, key in enumerate(("I_hat_rms_error", "d_hat_rms_error")):
+            out[key] = float(np.sqrt(np.mean((est[after, j] - truth[after, j]) ** 2)))
+    if logs.observer:
+        O = logs.observer_layout.fields(np.array([logs.observer[s] for s in stamps]), ("qd_hat[0]", "qd_hat[1]"))
+        skip = t >= 0.1
+        qd = logs.truth_columns(("qd[0]", "qd[1]"))
+        out["velocity_rms_error_observer"] = np.sqrt(np.mean((O[skip] - qd[skip]) ** 2, axis=0)).tolist()
+        out["velocity_rms_error_drive"] = np.sqrt(np.mean((logs.velocity[skip] - qd[skip]) ** 2, axis=0)).tolist()
+    return out
+
+
+#: The ROS runtime of Sec. 5.2.3 (entry point ``lipschitz_ctl.runtimes: megatorque``).
+RUNTIME = ScenarioRuntime(
+    name=NAME,
+    joint_names=("base", "elbow"),
+    control_period=lambda cfg: float(get(cfg, "drive.control_period")),
+    effort_limits=lambda cfg: tuple(float(v) for v in get(cfg, "arm.tau_max")),
+    make_driver=_driver,
+    make_observer=_observer,
+    observer_layout=ARM_OBSERVER,
+    laws={
+        "adaptive": LawSpec(_adaptive_law, ("joint_states", "estimate"), "(5.79) + (5.97) with the estimate"),
+        "ideal": LawSpec(_ideal_law, ("joint_states",), "(5.107) + (5.109)"),
+    },
+    estimators={"adaptive": _adaptive_estimator, "ls": _identifier("ls"), "gradient": _identifier("gradient")},
+    estimate_layout=ARM_ESTIMATE,
+    node_params_file="megatorque_nodes.yaml",
+    default_seconds=30.0,
+    ros_result=ros_result,
+    replay_errors=replay_errors,
+)
+
+
 SCENARIOS = [
     Scenario(
         name=NAME,
         summary="NSK Megatorque base link, time-varying I(t), d(t): adaptive (5.79) vs ideal (5.107) (Figs. 5.9-5.15)",
         section="Sec. 5.2.3",
         simulate=simulate,
-        run=ros_run(NAME),
+        runtime=RUNTIME,
     )
 ]
