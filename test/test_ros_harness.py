@@ -145,6 +145,10 @@ def test_flexible_link_lockstep_equals_sampled_offline_loop(tmp_path):
     with run_loop("flexible-link", cfg, tmp_path, "fl", seconds=0.3, record=False) as loop:
         loop.run()
         tr = trajectory_from_logs(run_logs(loop))
+        # plant, observer and controller share one runtime setup: the Sec. 2.5 design ran once
+        assert {name: node.setup is loop.setup for name, node in loop.nodes.items()} == {
+            "plant": True, "observer": True, "controller": True}
+        assert loop.setup.design_computations == 1
     d = build_design(cfg)
     sc = cfg["sim"]
     off = simulate_loop(d.model, make_controller(d, np.asarray(sc["xhat0"], float)), x0=np.asarray(sc["x0"], float),
