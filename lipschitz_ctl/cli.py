@@ -98,8 +98,10 @@ def _add_config_args(p: argparse.ArgumentParser, *, scenario_optional: bool = Fa
 
 
 def cmd_list(args: argparse.Namespace) -> int:
+    from .runtime.registry import runtime_names
     from .scenarios import all_scenarios
 
+    ros_names = runtime_names()
     rows = [
         {
             "name": s.name,
@@ -107,7 +109,7 @@ def cmd_list(args: argparse.Namespace) -> int:
             "summary": s.summary,
             "design": s.design is not None,
             "simulate": s.simulate is not None,
-            "run": s.runtime is not None,
+            "run": s.name in ros_names,
         }
         for s in all_scenarios().values()
     ]
@@ -174,7 +176,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
-    if scenario.runtime is None:
+    from .runtime.registry import runtime_names
+
+    if scenario.name not in runtime_names():
         raise ConfigError(f"scenario {scenario.name!r} has no ROS run; try `simulate`")
     from .harness import run_scenario
 

@@ -68,21 +68,23 @@ def _by_name(rec: Recorded | None, layout: Layout | None) -> Recorded | None:
 
 
 def _replay_ticks(setup: RuntimeSetup, js: JointStateArrays, times: list[float], *, method: str,
-                  observer_params: Mapping[str, Any]) -> tuple[np.ndarray | None, np.ndarray]:
+                  observer_params: Mapping[str, Any]) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The scenario's estimator and observer ``update`` over every sample (the nodes' own tick pipeline)."""
     rt = setup.runtime
     names = rt.joint_names
     dt = setup.period
     estimator = setup.estimator(method) if rt.has_estimator else None
-    observer = setup.observer(observer_params)
+    observer = setup.observer(observer_params) if rt.has_observer else None
     est_rows: list[np.ndarray] = []
     obs_rows: list[np.ndarray] = []
     for k, t in enumerate(times):
         sample = JointSample(names, js.position[k], js.velocity[k], js.effort[k], float(js.stamp[k]))
         if estimator is not None:
             est_rows.append(estimator.update(t, dt, sample))
-        obs_rows.append(observer.update(t, dt, sample))
-    return (np.array(est_rows) if estimator is not None else None), np.array(obs_rows)
+        if observer is not None:
+            obs_rows.append(observer.update(t, dt, sample))
+    return (np.array(est_rows) if estimator is not None else None), \
+        (np.array(obs_rows) if observer is not None else None)
 
 
 def replay_offline(
@@ -137,7 +139,8 @@ def replay_offline(
     dt = setup.period
     lockstep = n_clock > 0
     # build (and import) the estimator and observer now: replay_s times the replay, not imports or designs
-    setup.observer(observer_params or {})
+    if rt.has_observer:
+        setup.observer(observer_params or {})
     if rt.has_estimator:
         setup.estimator(method)
     load_s = time.perf_counter() - t_load
@@ -150,7 +153,7 @@ def replay_offline(
     E, O = _replay_ticks(setup, js, times, method=method, observer_params=observer_params or {})
     stamps = js.stamp.tolist()
     est_out: dict[float, np.ndarray] = dict(zip(stamps, E)) if E is not None else {}
-    obs_out: dict[float, np.ndarray] = dict(zip(stamps, O))
+    obs_out: dict[float, np.ndarray] = dict(zip(stamps, O)) if O is not None else {}
     replay_s = time.perf_counter() - t0
     n = len(stamps)
     duration = float(stamps[-1] - stamps[0] + dt) if n else 0.0
@@ -170,7 +173,7 @@ def replay_offline(
         "complete_replay_s": None,
     }
     # --- comparisons (recorded arrays matched to the runtime's layouts by label)
-    for key, topic, mine, layout in (("estimate", ESTIMATE, est_out, rt.estimate_layout),
+    for key, topic, mine, layout in (("estimate", ESTIMATE, est_out, setup.estimate_layout),
                                      ("observer", OBSERVER_STATE, obs_out, rt.observer_layout)):
         live = _by_name(_arrays(rec.messages, topic), layout)
         if live is None or not mine:
@@ -207,7 +210,7 @@ def _replay_logs(setup: RuntimeSetup, js: JointStateArrays, truth: Recorded, est
         dt=dt, law="", tick=tick, stamp=stamps, position=js.position[keep], velocity=js.velocity[keep],
         commanded=js.effort[keep], truth=T, truth_labels=truth.labels, observer=obs,
         observer_layout=rt.observer_layout, estimates=est,
-        estimate_layout=setup.estimator(method).layout if rt.has_estimator else None,
+        estimate_layout=setup.estimate_layout,
     )
 
 

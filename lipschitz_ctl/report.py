@@ -92,7 +92,9 @@ def _run_section(scenario: Scenario, out: Path, *, ros: bool, ros_seconds: float
                 res = scenario.simulate(cfg, sub)
                 write_metrics(res, sub)
                 sec.runs.append((f"offline {label}".strip(), res, sub))
-        if ros and scenario.runtime is not None:
+        from .runtime.registry import runtime_names
+
+        if ros and scenario.name in runtime_names():
             from .harness import run_scenario
 
             sub = out / scenario.name / "ros-lockstep"

@@ -93,7 +93,9 @@ def test_simulate_writes_figures_and_metrics(tmp_path: Path, capsys: pytest.Capt
 
 def test_registered_with_ros_run() -> None:
     sc = get_scenario("megatorque")
-    assert sc.simulate is not None and sc.runtime is not None and sc.runtime.name == "megatorque"
+    from lipschitz_ctl.runtime.registry import get_runtime
+
+    assert sc.simulate is not None and get_runtime(sc.name).name == "megatorque"
 
 
 def test_unknown_controller_kind_is_rejected() -> None:

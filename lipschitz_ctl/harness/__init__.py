@@ -30,7 +30,7 @@ def run_once(name: str, cfg: Mapping[str, Any], opts: LoopOptions) -> RunRecord:
         logs = run_logs(loop)
         timing = timing_metrics(loop)
         law = loop.law
-    return RunRecord(timing=timing, logs=logs, bag=bag, law=law)
+    return RunRecord(timing=timing, logs=logs, bag=bag, law=law, setup=loop.setup)
 
 
 def run_scenario(

@@ -97,9 +97,10 @@ class Loop:
                     "plant", {**common, "duration_s": float(self.opts.seconds), "autostart": False}
                 )
             )
-            self.nodes["observer"] = ObserverNode(
-                **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("observer", common)
-            )
+            if self.runtime.has_observer:
+                self.nodes["observer"] = ObserverNode(
+                    **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("observer", common)
+                )
             if self.runtime.has_estimator:
                 self.nodes["estimator"] = EstimatorNode(
                     **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("estimator", common)
@@ -161,15 +162,17 @@ class Loop:
         """(label, publisher, number of subscribers it must see) for every link of the topology."""
         rec = 1 if "recorder" in self.nodes else 0
         n = self.nodes
-        state_subs = 1 + (1 if "estimator" in n else 0) + 1 + rec  # observer, estimator, controller, recorder
+        # observer, estimator, controller, recorder
+        state_subs = (1 if "observer" in n else 0) + (1 if "estimator" in n else 0) + 1 + rec
         links = [
             ("plant /joint_states", n["plant"].pub_state, state_subs),
             ("plant /plant/origin", n["plant"].pub_origin, state_subs),
             ("plant /plant/ground_truth", n["plant"].pub_truth, rec),
             ("controller /joint_commands", n["controller"].pub, 1 + rec),
-            ("observer /observer/state", n["observer"].pub,
-             rec + (1 if "observer" in self.controller_inputs else 0)),
         ]
+        if "observer" in n:
+            links.append(("observer /observer/state", n["observer"].pub,
+                          rec + (1 if "observer" in self.controller_inputs else 0)))
         if n["plant"].pub_clock is not None:
             # every node with use_sim_time subscribes /clock through its TimeSource, the recorder records it too
             links.append(("plant /clock", n["plant"].pub_clock, len(n) - 1 + rec))
@@ -249,13 +252,14 @@ class Loop:
         out = {
             "/joint_states": plant.ticks,
             "/joint_commands": n["controller"].published,
-            "/observer/state": n["observer"].published,
             "/plant/ground_truth": plant.ticks if plant.truth_labels else 0,
             "/plant/origin": 1 if plant.origin_stamp is not None else 0,
             "/diagnostics": sum(node.health.published for node in n.values() if hasattr(node, "health")),
         }
         if plant.pub_clock is not None:
             out["/clock"] = plant.ticks
+        if "observer" in n:
+            out["/observer/state"] = n["observer"].published
         if "estimator" in n:
             out["/estimator/estimate"] = n["estimator"].published
         return out

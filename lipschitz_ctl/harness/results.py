@@ -90,7 +90,7 @@ def run_logs(loop: Loop) -> RunLogs:
         commanded=np.asarray(lg.commanded[:n], dtype=float),
         truth=np.asarray(lg.truth, dtype=float),
         truth_labels=tuple(plant.truth_labels or ()),
-        observer=history(loop.nodes["observer"]),
+        observer=history(loop.nodes["observer"]) if "observer" in loop.nodes else {},
         observer_layout=rt.observer_layout,
         estimates=history(est) if est is not None else {},
         estimate_layout=est.layout if est is not None else None,

@@ -68,14 +68,16 @@ class ControllerNode(SampleConsumer):
         self._gates = {"estimate": self.input_gate(ESTIMATE), "observer": self.input_gate(OBSERVER_STATE)}
         self._layouts: dict[str, Layout] = {}
         if "estimate" in self.inputs:
-            if self.runtime.estimate_layout is None:
+            layout = self.setup.estimate_layout
+            if layout is None:
                 raise ConfigError(f"scenario {self.scenario!r}: law {self.law_name!r} needs an estimate the "
                                   "runtime does not declare")
-            self._layouts["estimate"] = self.runtime.estimate_layout
+            self._layouts["estimate"] = layout
             self.sub_est = self.create_subscription(
                 Float64MultiArray, ESTIMATE, lambda m: self._on_array("estimate", m), self.qos(ESTIMATE)
             )
         if "observer" in self.inputs:
+            assert self.runtime.observer_layout is not None  # ScenarioRuntime checks a law's inputs exist
             self._layouts["observer"] = self.runtime.observer_layout
             self.sub_obs = self.create_subscription(
                 Float64MultiArray, OBSERVER_STATE, lambda m: self._on_array("observer", m), self.qos(OBSERVER_STATE)

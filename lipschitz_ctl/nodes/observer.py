@@ -45,7 +45,7 @@ class ObserverNode(SampleConsumer):
         self.pub = self.create_publisher(Float64MultiArray, OBSERVER_STATE, self.qos(OBSERVER_STATE))
         self.published = 0
         self.keep_log = keep_log
-        self.layout = self.runtime.observer_layout
+        self.layout = self.observer.layout
         self.history = RingTable([("stamp", 1), ("values", len(self.layout))], max(1, log_capacity))
         self.resets_before = 0
 

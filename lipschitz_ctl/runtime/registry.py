@@ -15,7 +15,7 @@ only then, by name, so no module of ``nodes/`` imports ``scenarios/`` (the layer
 from __future__ import annotations
 
 from functools import cache
-from importlib.metadata import entry_points
+from importlib.metadata import distributions
 
 from ..errors import ConfigError
 from .spec import ScenarioRuntime
@@ -28,12 +28,21 @@ GROUP = "lipschitz_ctl.runtimes"
 
 @cache
 def _entry_points() -> dict[str, str]:
-    """``{name: "module:attribute"}`` of the group (the same entry point installed twice counts once)."""
+    """``{name: "module:attribute"}`` of the group over every installed distribution.
+
+    Unlike ``entry_points(group=...)``, which keeps only the first distribution of a name, this
+    reads all of them: a source tree on ``sys.path`` can carry a stale ``lipschitz_ctl.egg-info``
+    (colcon's build writes one) that would hide the runtimes of the current install. The same
+    entry point found twice counts once; two different targets for one name are an error.
+    """
     found: dict[str, str] = {}
-    for ep in entry_points(group=GROUP):
-        if ep.name in found and found[ep.name] != ep.value:
-            raise ConfigError(f"runtime {ep.name!r} registered twice: {found[ep.name]} and {ep.value}")
-        found[ep.name] = ep.value
+    for dist in distributions():
+        for ep in dist.entry_points:
+            if ep.group != GROUP:
+                continue
+            if ep.name in found and found[ep.name] != ep.value:
+                raise ConfigError(f"runtime {ep.name!r} registered twice: {found[ep.name]} and {ep.value}")
+            found[ep.name] = ep.value
     return found
 
 

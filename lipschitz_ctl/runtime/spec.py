@@ -69,7 +69,7 @@ class RunLogs:
     truth: FloatArray
     truth_labels: tuple[str, ...]
     observer: dict[float, FloatArray]
-    observer_layout: Layout
+    observer_layout: Layout | None
     estimates: dict[float, FloatArray] = field(default_factory=dict)
     estimate_layout: Layout | None = None
 
@@ -106,12 +106,14 @@ class RunLogs:
 
 @dataclass
 class RunRecord:
-    """What one in-process run left behind once its nodes were torn down."""
+    """What one in-process run left behind once its nodes were torn down (``setup``: the run's,
+    with its design, for the metric extractors)."""
 
     timing: dict[str, Any]
     logs: RunLogs
     bag: Path | None
     law: str
+    setup: RuntimeSetup | None = None
 
 
 class RunFn(Protocol):
@@ -143,17 +145,14 @@ class ScenarioRuntime:
         ``effort_limits(cfg)``: the drive's saturation per joint (inf: none).
     make_driver
         ``make_driver(setup, plant_params)``: the simulated plant (not configured yet).
-    make_observer
-        ``make_observer(setup, observer_params)``: the state observer behind the observer node.
-    observer_layout
-        Element names of ``/observer/state``.
     laws
         Control laws by name; the first is the default (controller parameter ``law`` = "").
     estimators
         Estimator factories by method (``make(setup, estimator_params)``); the first is the
         default; empty: the scenario runs no estimator node.
     estimate_layout
-        Element names of ``/estimator/estimate`` (None without estimators).
+        Element names of ``/estimator/estimate`` (None without estimators), or
+        ``estimate_layout(setup)`` when they depend on the design (Chapter 4).
     node_params_file
         The scenario's node-parameter file in ``config/`` (``<node>: ros__parameters``).
     default_seconds
@@ -161,6 +160,12 @@ class ScenarioRuntime:
     ros_result
         ``ros_result(run, cfg, out_dir) -> ScenarioResult``: runs the nodes (``run``, once or
         more) and extracts the offline simulation's metrics and figures from the logs.
+    make_observer
+        ``make_observer(setup, observer_params)``: the state observer behind the observer node;
+        None: the scenario runs no observer node (Chapter 4: the observer (4.38) is part of the
+        estimator).
+    observer_layout
+        Element names of ``/observer/state`` (None without an observer).
     prepare
         ``prepare(cfg)``: the design every node of the run shares, computed once per run.
     replay_errors
@@ -173,14 +178,14 @@ class ScenarioRuntime:
     control_period: Callable[[Mapping[str, Any]], float]
     effort_limits: Callable[[Mapping[str, Any]], tuple[float, ...]]
     make_driver: Callable[[RuntimeSetup, Params], LifecycleDriver]
-    make_observer: Callable[[RuntimeSetup, Params], TickAlgorithm]
-    observer_layout: Layout
     laws: Mapping[str, LawSpec]
     node_params_file: str
     default_seconds: float
     ros_result: Callable[[RunFn, Mapping[str, Any], Path], Any]
+    make_observer: Callable[[RuntimeSetup, Params], TickAlgorithm] | None = None
+    observer_layout: Layout | None = None
     estimators: Mapping[str, Callable[[RuntimeSetup, Params], TickAlgorithm]] = field(default_factory=dict)
-    estimate_layout: Layout | None = None
+    estimate_layout: Layout | Callable[[RuntimeSetup], Layout] | None = None
     prepare: Callable[[Mapping[str, Any]], Any] = _no_design
     replay_errors: Callable[[RunLogs], dict[str, Any]] | None = None
 
@@ -189,8 +194,20 @@ class ScenarioRuntime:
             raise ConfigError(f"runtime {self.name!r} declares no control law")
         if self.estimators and self.estimate_layout is None:
             raise ConfigError(f"runtime {self.name!r} has estimators but no estimate_layout")
+        if (self.make_observer is None) != (self.observer_layout is None):
+            raise ConfigError(f"runtime {self.name!r}: make_observer and observer_layout go together")
+        for law, spec in self.laws.items():
+            needs = {"estimate": self.has_estimator, "observer": self.has_observer}
+            missing = [k for k in spec.inputs if k in needs and not needs[k]]
+            if missing:
+                raise ConfigError(f"runtime {self.name!r}: law {law!r} joins {missing}, which it does not declare")
         if not self.default_seconds > 0:
             raise ConfigError(f"runtime {self.name!r}: default_seconds must be > 0, got {self.default_seconds}")
+
+    @property
+    def has_observer(self) -> bool:
+        """Whether the scenario runs an observer node."""
+        return self.make_observer is not None
 
     @property
     def has_estimator(self) -> bool:
@@ -256,6 +273,12 @@ class RuntimeSetup:
         return self.runtime.joint_names
 
     @property
+    def estimate_layout(self) -> Layout | None:
+        """The layout of ``/estimator/estimate`` for this configuration (None without estimators)."""
+        lay = self.runtime.estimate_layout
+        return lay(self) if callable(lay) else lay
+
+    @property
     def effort_limits(self) -> tuple[float, ...]:
         return tuple(float(v) for v in self.runtime.effort_limits(self.cfg))
 
@@ -264,7 +287,15 @@ class RuntimeSetup:
         return self.runtime.make_driver(self, params or {})
 
     def observer(self, params: Params | None = None) -> TickAlgorithm:
-        """A new observer (the observer node's parameters in ``params``)."""
+        """A new observer (the observer node's parameters in ``params``).
+
+        Raises
+        ------
+        ConfigError
+            If the scenario has no observer.
+        """
+        if self.runtime.make_observer is None:
+            raise ConfigError(f"scenario {self.runtime.name!r} has no observer node")
         return self.runtime.make_observer(self, params or {})
 
     def estimator(self, method: str = "", params: Params | None = None) -> TickAlgorithm:

@@ -205,6 +205,12 @@ def run_example_4_2(cfg: Mapping[str, Any]) -> tuple[AdaptiveObserverController,
 def simulate_example_4_2(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResult:
     """Figures 4.2-4.4 (into ``out_dir``; none if ``None``) and metrics for Example 4.2."""
     ctl, tr, theta = run_example_4_2(cfg)
+    return example_4_2_result(cfg, ctl, tr, theta, out_dir)
+
+
+def example_4_2_result(cfg: Mapping[str, Any], ctl: AdaptiveObserverController, tr: ClosedLoopTrace, theta: FloatArray,
+                       out_dir: Path | None, *, loop: str = "continuous") -> ScenarioResult:
+    """Metrics, comparison and Figures 4.2-4.4 of one Example 4.2 run (offline or over ROS: ``loop``)."""
     form = ctl.form
     Z = np.array([form.lift_z(z) for z in tr.z])
     z_err = np.linalg.norm(tr.z_hat - Z, axis=1)
@@ -251,7 +257,9 @@ def simulate_example_4_2(cfg: Mapping[str, Any], out_dir: Path | None) -> Scenar
         "The thesis keeps Z5 = z2 although f_z2 ≡ 0 (G55 = 0): Ẑ5 is then an open-loop copy of z2 "
         "and does not enter u or Θ̂; the automatic reduction would drop it (q = 4), same closed loop.",
         "Continuous-time closed loop (plant + law integrated jointly, RK4, dt = "
-        f"{get(cfg, 'sim.dt')} s).",
+        f"{get(cfg, 'sim.dt')} s)." if loop == "continuous" else
+        f"Sampled-data loop over the ROS nodes: u held over each {get(cfg, 'sim.dt')}-s period, estimator RK4 "
+        "with the sample held (AdaptiveObserverController.step).",
     ]
     return ScenarioResult(metrics=metrics, comparison=comparison, figures=figures, notes=notes)
 
@@ -400,9 +408,12 @@ def _drift_rate(t: FloatArray, th: FloatArray) -> float:
     return float(np.polyfit(t[half], np.linalg.norm(th[half], axis=1), 1)[0])
 
 
-def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResult:
-    """Figures 4.6-4.8 (into ``out_dir``; none if ``None``), the noise/σ-modification comparison and metrics."""
-    ctl, tr, ref = run_lugre(cfg)
+def lugre_tracking_metrics(cfg: Mapping[str, Any], ctl: AdaptiveObserverController, tr: ClosedLoopTrace,
+                           ref: SinusoidReference) -> tuple[dict[str, Any], FloatArray, FloatArray, FloatArray]:
+    """Tracking, observer and estimate metrics of one Example 4.3 run (offline or over ROS).
+
+    Returns the metrics and x_d, e = x − x_d and the lifted true Z at the trace's times.
+    """
     form = ctl.form
     sc = get(cfg, "sim")
     transient = float(sc.get("transient", 2.0))
@@ -433,6 +444,19 @@ def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResu
         "P": P.tolist(),
         "max_abs_P_minus_thesis": None if P_th is None else float(np.max(np.abs(P - P_th))),
     }
+    return metrics, xd, e, Z
+
+
+def simulate_lugre(cfg: Mapping[str, Any], out_dir: Path | None) -> ScenarioResult:
+    """Figures 4.6-4.8 (into ``out_dir``; none if ``None``), the noise/σ-modification comparison and metrics."""
+    ctl, tr, ref = run_lugre(cfg)
+    metrics, xd, e, Z = lugre_tracking_metrics(cfg, ctl, tr, ref)
+    form = ctl.form
+    sc = get(cfg, "sim")
+    transient = float(sc.get("transient", 2.0))
+    dc = get(cfg, "design")
+    P_th = _matrix(dc.get("P_thesis"))
+    P = ctl.design.feedback.P
     if sc.get("baseline_without_adaptation", False):
         _, trb, _ = run_lugre(cfg, gamma=1e-12, base=ctl.design)
         eb = trb.x - np.array([ref.state(float(t)) for t in trb.t])

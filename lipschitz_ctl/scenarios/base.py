@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from ..runtime.spec import ScenarioRuntime
 
 
 @dataclass(frozen=True)
@@ -100,7 +99,8 @@ SimulateFn = Callable[[Mapping[str, Any], Path | None], ScenarioResult]
 
 @dataclass(frozen=True)
 class Scenario:
-    """A runnable thesis example.
+    """A runnable thesis example (offline). Whether it also runs over ROS is decided by its
+    runtime, registered by the same name (:mod:`lipschitz_ctl.runtime.registry`).
 
     Attributes
     ----------
@@ -116,10 +116,6 @@ class Scenario:
         ``simulate(cfg, out_dir) -> ScenarioResult`` (offline), or ``None``;
         ``out_dir=None`` computes the metrics without writing figures. A
         simulation runs the scenario's whole design step itself.
-    runtime
-        The scenario's ROS runtime (:class:`~lipschitz_ctl.runtime.spec.ScenarioRuntime`, also
-        registered under the entry-point group ``lipschitz_ctl.runtimes``), or ``None``:
-        ``lipschitz-ctl run`` runs it through the harness.
     options
         Extra CLI flags mapping to configuration keys.
     report_variants
@@ -132,7 +128,6 @@ class Scenario:
     section: str
     design: DesignFn | None = None
     simulate: SimulateFn | None = None
-    runtime: ScenarioRuntime | None = None
     options: Sequence[CliOption] = ()
     report_variants: Sequence[tuple[str, Sequence[str]]] = ()
 

@@ -350,7 +350,7 @@ def _output_feedback_law(setup: RuntimeSetup) -> Any:
 def trajectory_from_logs(logs: RunLogs) -> Trajectory:
     """The offline ``Trajectory`` (t, x, x̂, u) of one ROS run (x̂ NaN where the observer published nothing)."""
     n = len(logs.stamp)
-    x_hat, _ = RunLogs.aligned(logs.observer, logs.stamp, len(logs.observer_layout))
+    x_hat, _ = RunLogs.aligned(logs.observer, logs.stamp, len(FLEXIBLE_LINK_OBSERVER))
     return Trajectory(t=logs.t, x=np.asarray(logs.truth, dtype=float), x_hat=x_hat,
                       u=np.asarray(logs.commanded[:n], dtype=float))
 
@@ -375,7 +375,7 @@ def replay_errors(logs: RunLogs) -> dict[str, Any]:
         return {}
     O = np.array([logs.observer[s] for s in logs.stamp.tolist()])
     X = logs.truth_columns(STATE_NAMES)
-    x_hat = logs.observer_layout.fields(O, FLEXIBLE_LINK_OBSERVER.labels)
+    x_hat = FLEXIBLE_LINK_OBSERVER.fields(O, FLEXIBLE_LINK_OBSERVER.labels)
     return {"x_hat_error_final": float(np.linalg.norm(x_hat[-1] - X[-1])),
             "x_hat_error_initial": float(np.linalg.norm(x_hat[0] - X[0]))}
 
@@ -406,6 +406,5 @@ SCENARIOS = [
         section="Example 2.1 (Sec. 2.6)",
         design=design,
         simulate=simulate,
-        runtime=RUNTIME,
     )
 ]

@@ -632,7 +632,7 @@ def observer_velocity_errors(logs: RunLogs) -> dict[str, Any]:
     qd_true = logs.truth_columns(("qd[0]", "qd[1]"))
     idx = [i for i, s in enumerate(logs.stamp.tolist()) if s in logs.observer]
     rows = np.array([logs.observer[float(logs.stamp[i])] for i in idx])
-    qd_obs = logs.observer_layout.fields(rows, ("qd_hat[0]", "qd_hat[1]"))
+    qd_obs = ARM_OBSERVER.fields(rows, ("qd_hat[0]", "qd_hat[1]"))
     qd_drive = np.asarray(logs.velocity, dtype=float)[idx]
     skip = round(0.1 / logs.dt)
     e_obs = qd_obs[skip:] - qd_true[idx][skip:]
@@ -716,7 +716,7 @@ def replay_errors(logs: RunLogs) -> dict[str, Any]:
         for j, key in enumerate(("I_hat_rms_error", "d_hat_rms_error")):
             out[key] = float(np.sqrt(np.mean((est[after, j] - truth[after, j]) ** 2)))
     if logs.observer:
-        O = logs.observer_layout.fields(np.array([logs.observer[s] for s in stamps]), ("qd_hat[0]", "qd_hat[1]"))
+        O = ARM_OBSERVER.fields(np.array([logs.observer[s] for s in stamps]), ("qd_hat[0]", "qd_hat[1]"))
         skip = t >= 0.1
         qd = logs.truth_columns(("qd[0]", "qd[1]"))
         out["velocity_rms_error_observer"] = np.sqrt(np.mean((O[skip] - qd[skip]) ** 2, axis=0)).tolist()
@@ -752,6 +752,5 @@ SCENARIOS = [
         summary="NSK Megatorque base link, time-varying I(t), d(t): adaptive (5.79) vs ideal (5.107) (Figs. 5.9-5.15)",
         section="Sec. 5.2.3",
         simulate=simulate,
-        runtime=RUNTIME,
     )
 ]
