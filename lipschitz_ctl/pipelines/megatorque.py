@@ -42,17 +42,14 @@ _STAR = ARM_ESTIMATE.indices(THETA_STAR)
 _PHI = ARM_ESTIMATE.indices(PHI_STAR)
 _T0 = ARM_ESTIMATE.index("t0")
 _RESET = ARM_ESTIMATE.index("reset")
+#: Where each layout element sits in [theta_hat, theta_star, phi_star, t0, reset] (found by name).
+_FROM_PARTS = np.argsort(np.array([*_THETA, *_STAR, *_PHI, _T0, _RESET]))
 
 
 def pack_arm_estimate(est: BaseLinkEstimate) -> FloatArray:
     """A ``BaseLinkEstimate`` as the values of :data:`ARM_ESTIMATE` (placed by name)."""
-    v = np.empty(len(ARM_ESTIMATE))
-    v[_THETA] = est.theta_hat
-    v[_STAR] = est.theta_star
-    v[_PHI] = est.phi_star
-    v[_T0] = est.t0
-    v[_RESET] = 1.0 if est.reset else 0.0
-    return v
+    parts = np.concatenate((est.theta_hat, est.theta_star, est.phi_star, (est.t0, 1.0 if est.reset else 0.0)))
+    return parts[_FROM_PARTS]
 
 
 def unpack_arm_estimate(t: float, values: FloatArray) -> BaseLinkEstimate:
