@@ -350,5 +350,6 @@ def add_command(subparsers: Any) -> None:
     p.add_argument("--scenario", default=None, help="scenario (default: from the recorded joint names)")
     p.add_argument("--config", type=Path, default=None, help="scenario YAML (with --scenario)")
     p.add_argument("--method", choices=["adaptive", "ls", "gradient"], default="",
-                   help="the estimator node's method the bag was recorded with (default adaptive)")
+                   help="the estimator node's method the bag was recorded with (default: the scenario's "
+                        "first, adaptive)")
     p.set_defaults(func=cmd_replay)
