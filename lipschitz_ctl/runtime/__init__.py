@@ -6,4 +6,9 @@ What keeps the actuator safe and the loop honest lives here, testable without RO
 slew-limited restart, saturation), :mod:`.health` (REP-107 style frequency and
 staleness status), :mod:`.ring` (bounded logs and a latency histogram) and
 :mod:`.origin` (the experiment's time origin shared by every node).
+
+How a scenario reaches the nodes: :mod:`.spec` (the :class:`~.spec.ScenarioRuntime` a scenario
+declares once), :mod:`.registry` (runtimes by name, from the entry-point group
+``lipschitz_ctl.runtimes``) and :mod:`.ticks` (the ``update(t, period, inputs)`` interface of
+every algorithm behind a node; docs/architecture.md).
 """
