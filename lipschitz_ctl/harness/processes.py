@@ -3,8 +3,8 @@
 Used by the fault-injection suite (``test/faults``) and the soak benchmark
 (``benchmarks/soak.py``). The one launcher (no ``ros2 launch`` on these machines): every
 node is the colcon-installed executable (``install/lipschitz_ctl/lib/lipschitz_ctl/<node>``,
-what ``ros2 run`` runs) with ``--params-file config/ros.yaml --params-file
-config/<scenario>_nodes.yaml`` and node-qualified ``-p node:key:=value`` overrides, on its
+what ``ros2 run`` runs) with ``--params-file config/ros.yaml --params-file`` the scenario
+runtime's node file (``config/megatorque_nodes.yaml``, ...) and node-qualified ``-p node:key:=value`` overrides, on its
 own DDS domain with localhost discovery.
 
 API
@@ -252,7 +252,7 @@ class Graph:
     mode
         ``realtime`` or ``lockstep`` (lockstep also sets ``use_sim_time``).
     scenario
-        Picks ``config/<scenario>_nodes.yaml``.
+        Picks its runtime's node-parameter file (``ScenarioRuntime.node_params_file``).
     env
         Extra environment variables of every process.
     """
@@ -272,7 +272,9 @@ class Graph:
         self.domain_id = domain_id
         self.mode = mode
         self.env = node_env(domain_id, env)
-        self.params_files = [SHARE_CONFIG / "ros.yaml", SHARE_CONFIG / f"{scenario}_nodes.yaml"]
+        from ..runtime.registry import get_runtime
+
+        self.params_files = [SHARE_CONFIG / "ros.yaml", SHARE_CONFIG / get_runtime(scenario).node_params_file]
         self.procs: dict[str, NodeProcess] = {}
         self._probes: list[Probe] = []
 
