@@ -12,6 +12,7 @@ integrates the law continuously (the sampled one differs by the zero-order hold;
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -176,13 +177,20 @@ def _lugre_result(run: RunFn, cfg: Mapping[str, Any], out_dir: Path) -> Scenario
     assert main.setup is not None
     ctl = _controller(main.setup)
     tr = trace_from_logs(main.logs, _estimate_layout(main.setup), "zeta", 1)
+    notes = []
+    transient = float(get(cfg, "sim").get("transient", 2.0))
+    if tr.t.size and not tr.t[-1] > transient:  # a run shorter than the transient: judge its second half
+        cfg = copy.deepcopy(dict(cfg))
+        cfg["sim"]["transient"] = 0.5 * float(tr.t[-1])
+        notes.append(f"run of {tr.t[-1]:.3g} s is shorter than sim.transient = {transient} s: metrics "
+                     f"'after transient' use t > {cfg['sim']['transient']:.3g} s")
     metrics, xd, e, Z = lugre_tracking_metrics(cfg, ctl, tr, main.setup.design.reference)
     metrics.update(main.timing)
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = _figures_lugre(out_dir, tr, xd, e, Z, ctl, {})
     comparison = [Comparison("RMS x1 after transient [rad]", metrics["rms_e1_after_transient"], None,
                              "thesis: experiment, Fig. 4.6 (no number printed)")]
-    result = ScenarioResult(metrics=metrics, comparison=comparison, figures=figures)
+    result = ScenarioResult(metrics=metrics, comparison=comparison, figures=figures, notes=notes)
     if main.bag is not None:
         result.artifacts["bag"] = main.bag
     return result
