@@ -45,24 +45,24 @@ def estimate(rec: MappedRecording, cfg: Mapping[str, Any], *, method: str = "ada
     """
     from msg_utils.conversions import JointSample
 
-    from .nodes.adapters import MAX_GAP_PERIODS, make_estimator, make_observer
+    from .runtime.registry import get_runtime
+    from .runtime.ticks import MAX_GAP_PERIODS
 
-    dt = float(cfg["drive"]["control_period"])
+    setup = get_runtime(SCENARIO).setup(cfg)
+    dt = setup.period
     op = observer_params or {}
 
     def new_estimator() -> Any:
-        est = make_estimator(SCENARIO, cfg, method)
-        assert est is not None
-        return est
+        return setup.estimator(method)
 
     estimator = new_estimator()
-    observer = make_observer(SCENARIO, cfg, max_periods=MAX_GAP_PERIODS,
-                             bandwidth=float(op.get("velocity_bandwidth", 60.0)),
-                             use_model=bool(op.get("use_model", True)))
+    observer = setup.observer({"max_gap_periods": MAX_GAP_PERIODS,
+                               "velocity_bandwidth": float(op.get("velocity_bandwidth", 60.0)),
+                               "use_model": bool(op.get("use_model", True))})
     t = rec.t
     n = t.size
-    E = np.empty((n, len(estimator.labels)))
-    O = np.empty((n, len(observer.labels)))
+    E = np.empty((n, len(estimator.layout.labels)))
+    O = np.empty((n, len(observer.layout.labels)))
     restarted = np.zeros(n, dtype=bool)
     cap = (MAX_GAP_PERIODS + 0.5) * dt
     integrated = 0
@@ -76,10 +76,10 @@ def estimate(rec: MappedRecording, cfg: Mapping[str, Any], *, method: str = "ada
         elif k in after_gap:
             integrated += 1
         sample = JointSample(names, rec.position[k], rec.velocity[k], rec.effort[k], float(rec.stamp[k]))
-        E[k] = estimator.step(tk, dt, sample)
-        O[k] = observer.step(tk, dt, sample)
-    trace = EstimateTrace(t=t, stamp_ns=rec.stamp_ns, log_ns=rec.log_ns, labels=tuple(estimator.labels), E=E,
-                          observer_labels=tuple(observer.labels), O=O, restarted=restarted)
+        E[k] = estimator.update(tk, dt, sample)
+        O[k] = observer.update(tk, dt, sample)
+    trace = EstimateTrace(t=t, stamp_ns=rec.stamp_ns, log_ns=rec.log_ns, labels=tuple(estimator.layout.labels), E=E,
+                          observer_labels=tuple(observer.layout.labels), O=O, restarted=restarted)
     handling = {
         "integrated_across": integrated,
         "estimator_restarted": int(np.count_nonzero(restarted)),
@@ -161,7 +161,7 @@ def wanted(args: Any) -> bool:
 def run_from_args(args: Any) -> dict[str, Any]:
     """``replay`` with mapping options / ``--out`` (``args`` of :func:`add_arguments` + replay's own)."""
     from .config import load_scenario_config
-    from .nodes.adapters import wiring
+    from .runtime.registry import get_runtime
 
     if args.scenario not in (None, SCENARIO):
         raise ConfigError(f"--joints/--out replay the arm's estimator: --scenario must be {SCENARIO!r}, "
@@ -169,7 +169,7 @@ def run_from_args(args: Any) -> dict[str, Any]:
     cfg = load_scenario_config(SCENARIO, config_file=args.config)
     from .bag_input import joint_map
 
-    jmap = joint_map(wiring(SCENARIO, cfg).joint_names, joints=args.joints, map_file=args.joint_map,
+    jmap = joint_map(get_runtime(SCENARIO).joint_names, joints=args.joints, map_file=args.joint_map,
                      joint_states_topic=args.joint_states_topic, commands_topic=args.commands_topic,
                      command_joints=args.command_joints, torque_from=args.torque_from)
     return replay_mapped(args.bag, jmap, cfg=cfg, method=args.method, recover=args.recover,

@@ -82,7 +82,6 @@ from ..runtime.origin import new_epoch
 from ..runtime.plant_log import KINDS, PlantLog
 from ..runtime.plant_loop import PlantLoop, PlantLoopConfig, Sample
 from ..runtime.ring import LatencyHistogram
-from .adapters import make_driver
 from .common import (
     ParamSpec,
     in_range,
@@ -165,9 +164,7 @@ class PlantNode(SuiteNode, LifecycleNode):
         super().__init__(node_name, cfg=cfg, extra_params=PLANT_PARAMS, **kwargs)
         rate = float(self.p["rate_hz"]) or 1.0 / self.dt
         self.period = 1.0 / rate
-        self.driver = driver if driver is not None else make_driver(
-            self.scenario, self.cfg, velocity_trip_rev_s=float(self.p["velocity_trip_rev_s"])
-        )
+        self.driver = driver if driver is not None else self.setup.driver(self.p)
         self.names = self.driver.joint_names
         self.n = len(self.names)
         # validated here (a bad value is a ConfigError at construction), used at every activation

@@ -227,10 +227,3 @@ class Ros2ControlContractNode(Node):
         msg.effort = [float(tau[i]) for i in self._arm_of_state]
         self.pub.publish(msg)
 
-
-if __name__ == "__main__":  # pragma: no cover
-    import sys
-
-    from .entry import ros2_control_contract_main
-
-    sys.exit(ros2_control_contract_main())

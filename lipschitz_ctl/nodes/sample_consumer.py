@@ -81,7 +81,7 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
         from std_msgs.msg import Header
 
         super().__init__(name, cfg=cfg, extra_params=[*ROBOT_PARAMS, *extra_params], **kwargs)
-        self.names = self.wiring.joint_names
+        self.names = self.runtime.joint_names
         #: The scenario's joints as /joint_states names them (the robot's names, the scenario's order).
         self.state_names: tuple[str, ...] = tuple(self.p["joint_names"]) or self.names
         if len(self.state_names) != len(self.names):

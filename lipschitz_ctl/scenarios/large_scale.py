@@ -29,7 +29,7 @@ from ..errors import ConfigError, LipschitzCtlError
 from ..integrators import rk4_step
 from ..models.large_scale import LargeScalePlant, example_3_1, lightly_damped
 from . import plotting
-from .base import Comparison, Scenario, ScenarioResult, ros_run
+from .base import Comparison, Scenario, ScenarioResult
 
 if TYPE_CHECKING:
     from ..design.decentralized.lmi_route import LmiOptions
@@ -661,7 +661,6 @@ SCENARIOS = [
         section="Example 3.1 (Sec. 3.4.2)",
         design=design_large_scale_are,
         simulate=simulate_large_scale_are,
-        run=ros_run("large-scale-are"),
     ),
     Scenario(
         name="large-scale-lmi",
@@ -669,7 +668,6 @@ SCENARIOS = [
         section="Example 3.1 (Sec. 3.4.1)",
         design=design_large_scale_lmi,
         simulate=simulate_large_scale_lmi,
-        run=ros_run("large-scale-lmi"),
     ),
     Scenario(
         name="large-scale-diverging",
