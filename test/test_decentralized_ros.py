@@ -16,6 +16,10 @@ from lipschitz_ctl.harness.large_scale import DecentralizedLoop, DecentralizedOp
 from lipschitz_ctl.models.large_scale import replicated
 from lipschitz_ctl.scenarios.large_scale import decentralized_gains, simulate_loop
 
+#: Lockstep advances without a command after this much wall time (a dead node must not stall the
+#: run); the exactness tests allow a loaded machine's stalls of up to this long.
+STALL_TOLERANT_TIMEOUT_S = 10.0
+
 
 def offline(plant, K, L, opts: DecentralizedOptions, steps: int):
     return simulate_loop(plant, K, L, t_final=steps * opts.dt, dt=opts.dt, x0=opts.x0, xhat0=opts.xhat0)
@@ -38,7 +42,8 @@ def test_lockstep_equals_the_offline_sampled_loop_bit_for_bit(route, tmp_path):
     cfg = load_scenario_config(f"large-scale-{route}")
     plant, K, L = decentralized_gains(cfg, route)
     opts = DecentralizedOptions(seconds=0.2, dt=float(cfg["sim"]["dt"]), x0=float(cfg["plant"]["x0"]),
-                                xhat0=float(cfg["plant"]["xhat0"]), record=True, bag_dir=tmp_path, bag_name="ls")
+                                xhat0=float(cfg["plant"]["xhat0"]), record=True, bag_dir=tmp_path, bag_name="ls",
+                                lockstep_timeout_s=STALL_TOLERANT_TIMEOUT_S)
     with DecentralizedLoop(plant, K, L, opts) as loop:
         loop.run()
         tr = loop.trace()
@@ -67,7 +72,8 @@ def test_ten_subsystems_run_in_lockstep_one_node_and_one_status_each():
     plant2, K2, L2 = decentralized_gains(cfg, "are")
     plant = replicated(plant2, 5)
     K, L = K2 * 5, L2 * 5
-    opts = DecentralizedOptions(seconds=0.1, dt=float(cfg["sim"]["dt"]), x0=5.0, xhat0=0.0, diagnostics_period_s=0.05)
+    opts = DecentralizedOptions(seconds=0.1, dt=float(cfg["sim"]["dt"]), x0=5.0, xhat0=0.0, diagnostics_period_s=0.05,
+                                lockstep_timeout_s=STALL_TOLERANT_TIMEOUT_S)
     statuses: set[str] = set()
     with DecentralizedLoop(plant, K, L, opts) as loop:
         import rclpy

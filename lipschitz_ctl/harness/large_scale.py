@@ -31,7 +31,7 @@ from ..controllers.decentralized import LocalController
 from ..drivers.large_scale import LargeScaleDriver
 from ..models.large_scale import LargeScalePlant
 from ..scenarios.large_scale import Trace
-from .loop import HarnessError
+from .loop import HarnessError, wait_for_links
 from .ros_env import ros_context
 
 
@@ -189,17 +189,7 @@ class DecentralizedLoop:
 
     def wait_matched(self) -> None:
         """Spin until every publisher sees its subscribers (bounded)."""
-        links = self.links()
-
-        def ok() -> bool:
-            return all(pub.get_subscription_count() >= want for _, pub, want in links)
-
-        try:
-            self.spin_until(ok, self.opts.match_timeout_s, "DDS discovery")
-        except HarnessError as exc:
-            missing = [f"{lbl}: {p.get_subscription_count()}/{w}" for lbl, p, w in links
-                       if p.get_subscription_count() < w]
-            raise HarnessError(f"{exc}; unmatched: {missing}") from exc
+        wait_for_links(self.spin_until, self.links(), self.opts.match_timeout_s)
         self.spin_until(lambda: all(s.get_publisher_count() >= 1 for s in self.plant.sub_u),
                         self.opts.match_timeout_s, "every subsystem input publisher")
 

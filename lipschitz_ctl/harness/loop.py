@@ -11,7 +11,7 @@ the plant up and tears everything down (also when something fails).
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -30,6 +30,27 @@ from .ros_env import ros_context
 
 class HarnessError(LipschitzCtlError):
     """The in-process loop could not be brought up or did not finish in time."""
+
+
+def wait_for_links(spin_until: Callable[[Callable[[], bool], float, str], None],
+                   links: list[tuple[str, Any, int]], timeout: float) -> None:
+    """Spin until every ``(label, publisher, subscribers wanted)`` link is matched.
+
+    Raises
+    ------
+    HarnessError
+        After ``timeout`` s, naming every unmatched link with its count.
+    """
+
+    def ok() -> bool:
+        return all(pub.get_subscription_count() >= want for _, pub, want in links)
+
+    try:
+        spin_until(ok, timeout, "DDS discovery")
+    except HarnessError as exc:
+        missing = [f"{lbl}: {pub.get_subscription_count()}/{want}" for lbl, pub, want in links
+                   if pub.get_subscription_count() < want]
+        raise HarnessError(f"{exc}; unmatched: {missing}") from exc
 
 
 @dataclass
@@ -214,17 +235,7 @@ class Loop:
 
     def wait_matched(self) -> None:
         """Spin until every publisher has discovered all its subscribers (bounded)."""
-        links = self.expected_matches()
-
-        def ok() -> bool:
-            return all(pub.get_subscription_count() >= want for _, pub, want in links)
-
-        try:
-            self.spin_until(ok, self.opts.match_timeout_s, "DDS discovery")
-        except HarnessError as exc:
-            missing = [f"{lbl}: {pub.get_subscription_count()}/{want}" for lbl, pub, want in links
-                       if pub.get_subscription_count() < want]
-            raise HarnessError(f"{exc}; unmatched: {missing}") from exc
+        wait_for_links(self.spin_until, self.expected_matches(), self.opts.match_timeout_s)
         if "controller" in self.nodes:
             cmd_sub_ok = lambda: self.nodes["plant"].count_publishers("/joint_commands") >= 1  # noqa: E731
             self.spin_until(cmd_sub_ok, self.opts.match_timeout_s, "the command publisher")
