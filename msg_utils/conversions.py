@@ -276,6 +276,11 @@ def _cdr_doubles(out: bytearray, values: Sequence[float]) -> None:
         out += struct.pack(f"<{len(values)}d", *values)
 
 
+def stamp_cdr(sec: int, nanosec: int) -> bytes:
+    """The CDR bytes of a message that is one ``builtin_interfaces/Time`` (``rosgraph_msgs/Clock``)."""
+    return CDR_LE_HEADER + _STAMP.pack(sec, nanosec)
+
+
 @lru_cache(maxsize=64)
 def _joint_state_names_cdr(frame_id: str, names: tuple[str, ...]) -> bytes:
     """The CDR of a JointState after the stamp and up to the position field (frame_id, name)."""

@@ -155,6 +155,16 @@ def test_array_builders_equal_the_checked_message_byte_for_byte(rng, labels):
         assert cv.array_cdr(list(labels), values.tolist(), stamp) == ours
 
 
+def test_clock_bytes_equal_rclpy(rng):
+    from rosgraph_msgs.msg import Clock
+
+    for t in [0.0, 0.002, 1797712620.427071, *rng.uniform(0, 1e6, size=20)]:
+        sec, nsec = cv.sec_to_stamp_fields(float(t))
+        msg = Clock(check_fields=True)
+        msg.clock.sec, msg.clock.nanosec = sec, nsec
+        assert cv.stamp_cdr(sec, nsec) == serialize_message(msg)
+
+
 def test_special_floats_and_ints_survive_bit_for_bit():
     vals = [0.0, -0.0, 5e-324, 1.7976931348623157e308, float("inf"), float("nan"), 3]
     labels = tuple(f"v{i}" for i in range(len(vals)))

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from msg_utils.conversions import JointSample, make_array, read_array
+from msg_utils.conversions import JointSample, array_cdr, read_array_cdr
 from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import ESTIMATE, JOINT_COMMANDS, OBSERVER_STATE
 
@@ -66,12 +66,13 @@ class ControllerNode(SampleConsumer):
         if "estimate" in self.inputs:
             self._labels["estimate"] = ARM_ESTIMATE_LABELS
             self.sub_est = self.create_subscription(
-                Float64MultiArray, ESTIMATE, lambda m: self._on_array("estimate", m), self.qos(ESTIMATE)
+                Float64MultiArray, ESTIMATE, lambda m: self._on_array("estimate", m), self.qos(ESTIMATE), raw=True
             )
         if "observer" in self.inputs:
             self._labels["observer"] = make_observer(self.scenario, self.cfg).labels
             self.sub_obs = self.create_subscription(
-                Float64MultiArray, OBSERVER_STATE, lambda m: self._on_array("observer", m), self.qos(OBSERVER_STATE)
+                Float64MultiArray, OBSERVER_STATE, lambda m: self._on_array("observer", m), self.qos(OBSERVER_STATE),
+                raw=True,
             )
 
     def on_new_epoch(self) -> None:
@@ -84,9 +85,9 @@ class ControllerNode(SampleConsumer):
     def on_sample(self, t: float, sample: JointSample) -> None:
         self._add(sample.stamp, "joint_states", sample)
 
-    def _on_array(self, key: str, msg: Any) -> None:
+    def _on_array(self, key: str, data: Any) -> None:  # CDR bytes (raw subscription)
         try:
-            values, stamp = read_array(msg, self._labels[key])
+            values, stamp = read_array_cdr(data, self._labels[key])
         except MalformedMessageError as exc:
             self.drops.drop(f"malformed_{key}", str(exc))
             return
@@ -144,7 +145,7 @@ class ControllerNode(SampleConsumer):
         if not all(math.isfinite(v) for v in effort.tolist()):
             self.drops.drop("non_finite_output", f"control law returned {effort.tolist()}")
             return
-        self.pub.publish(make_array(self.names, self.saturate(effort), stamp))
+        self.pub.publish(array_cdr(self.names, self.saturate(effort), stamp))
         self.published += 1
         self.step_time_max = max(self.step_time_max, time.perf_counter() - t_start)
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from msg_utils.conversions import JointSample, make_array
+from msg_utils.conversions import JointSample, array_cdr
 from msg_utils.topics import ESTIMATE
 
 from ..errors import ConfigError, ValidationError
@@ -65,7 +65,7 @@ class EstimatorNode(SampleConsumer):
             self.rejected += 1
             self.drops.drop("rejected_by_estimator", str(exc))
             return
-        self.pub.publish(make_array(self.estimator.labels, values, sample.stamp))
+        self.pub.publish(array_cdr(self.estimator.labels, values, sample.stamp))
         self.published += 1
         if self.keep_log:
             self.history.append([sample.stamp, *values.tolist()])

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from msg_utils.conversions import JointSample, make_array
+from msg_utils.conversions import JointSample, array_cdr
 from msg_utils.topics import OBSERVER_STATE
 
 from ..errors import ValidationError
@@ -63,7 +63,7 @@ class ObserverNode(SampleConsumer):
         except ValidationError as exc:
             self.drops.drop("rejected_by_observer", str(exc))
             return
-        self.pub.publish(make_array(self.observer.labels, values, sample.stamp))
+        self.pub.publish(array_cdr(self.observer.labels, values, sample.stamp))
         self.published += 1
         if self.keep_log:
             self.history.append([sample.stamp, *values.tolist()])

@@ -51,7 +51,14 @@ from typing import Any
 import numpy as np
 from rclpy.clock import Clock, ClockType
 
-from msg_utils.conversions import make_array, make_joint_state, read_array, sec_to_stamp_fields, stamp_to_sec
+from msg_utils.conversions import (
+    array_cdr,
+    joint_state_cdr,
+    read_array_cdr,
+    sec_to_stamp_fields,
+    stamp_cdr,
+    stamp_to_sec,
+)
 from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import CLOCK, GROUND_TRUTH, JOINT_COMMANDS, JOINT_STATES, MATCHES, ORIGIN
 
@@ -242,7 +249,7 @@ class PlantNode(SuiteNode):
         self.pub_truth = self.create_publisher(Float64MultiArray, GROUND_TRUTH, self.qos(GROUND_TRUTH))
         self.pub_clock = self.create_publisher(ClockMsg, CLOCK, self.qos(CLOCK)) if self.lockstep else None
         self.sub_cmd = self.create_subscription(
-            Float64MultiArray, JOINT_COMMANDS, self.on_command, self.qos(JOINT_COMMANDS)
+            Float64MultiArray, JOINT_COMMANDS, self.on_command, self.qos(JOINT_COMMANDS), raw=True
         )
         from diagnostic_msgs.msg import DiagnosticStatus
 
@@ -421,17 +428,13 @@ class PlantNode(SuiteNode):
         return self._t0_stamp + self.k * self.dt
 
     def _publish_sample(self, reading: JointReading) -> None:
-        from rosgraph_msgs.msg import Clock as ClockMsg
-
         stamp = self._stamp()
+        sec, nsec = sec_to_stamp_fields(stamp)
         if self.pub_clock is not None:
-            msg = ClockMsg()
-            sec, nsec = divmod(round(stamp * 1e9), 1_000_000_000)
-            msg.clock.sec, msg.clock.nanosec = int(sec), int(nsec)
-            self.pub_clock.publish(msg)
-        msg_state = make_joint_state(self.names, reading.position, reading.velocity, reading.effort, stamp)
-        # the stamp exactly as every subscriber will read it back (commands echo it)
-        stamp = stamp_to_sec(msg_state.header.stamp)  # type: ignore[attr-defined]
+            self.pub_clock.publish(stamp_cdr(sec, nsec))  # rosgraph_msgs/Clock
+        msg_state = joint_state_cdr(self.names, reading.position, reading.velocity, reading.effort, stamp)
+        # the stamp exactly as every subscriber will read it back (commands echo it): stamp_to_sec of (sec, nsec)
+        stamp = float(sec) + 1e-9 * float(nsec)
         self.current_stamp = stamp
         self.policy.sample(stamp)
         now = time.perf_counter()
@@ -445,17 +448,17 @@ class PlantNode(SuiteNode):
             if self.truth_labels is None:
                 self.truth_labels = tuple(reading.truth)
             truth_values = [float(reading.truth[k]) for k in self.truth_labels]
-            self.pub_truth.publish(make_array(self.truth_labels, truth_values, stamp))
+            self.pub_truth.publish(array_cdr(self.truth_labels, truth_values, stamp))
         if self.keep_log:
             self.log.add_sample(stamp, self.k, reading, truth_values)
         self._last_velocity = reading.velocity.tolist()
         self.ticks += 1
 
     # --------------------------------------------------------------------- commands
-    def on_command(self, msg: Any) -> None:
-        """Validate a command and offer it to the command policy (latency measured for every command)."""
+    def on_command(self, data: bytes) -> None:
+        """Validate a command (CDR bytes) and offer it to the command policy (latency measured for every command)."""
         try:
-            values, stamp = read_array(msg, self.names)
+            values, stamp = read_array_cdr(data, self.names)
         except MalformedMessageError as exc:
             self.drops.drop("malformed", str(exc))
             return

@@ -8,7 +8,7 @@ from abc import ABCMeta, abstractmethod
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from msg_utils.conversions import JointSample, read_joint_state, stamp_to_sec
+from msg_utils.conversions import JointSample, read_joint_state_cdr, stamp_to_sec
 from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import JOINT_STATES, ORIGIN
 
@@ -59,7 +59,9 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
         self.run_time = math.nan  # t of the last sample handled
         self.first_run_time = math.nan  # ... and of the first: > 0 when the node joined a running experiment
         self.sub_origin = self.create_subscription(Header, ORIGIN, self._on_origin, self.qos(ORIGIN))
-        self.sub_state = self.create_subscription(JointState, JOINT_STATES, self._on_state, self.qos(JOINT_STATES))
+        # raw: the CDR bytes, read by msg_utils.conversions.read_joint_state_cdr (no rclpy message object per sample)
+        self.sub_state = self.create_subscription(JointState, JOINT_STATES, self._on_state, self.qos(JOINT_STATES),
+                                                  raw=True)
 
     @property
     def samples(self) -> int:
@@ -72,10 +74,10 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
             self.gate.reset()
             self.on_new_epoch()
 
-    def _on_state(self, msg: Any) -> None:
+    def _on_state(self, data: bytes) -> None:
         self.received.tick(steady_now())
         try:
-            sample = read_joint_state(msg, self.names)
+            sample = read_joint_state_cdr(data, self.names)
         except MalformedMessageError as exc:
             self.drops.drop("malformed", str(exc))
             return
