@@ -183,7 +183,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         check_run_length(scenario.name, cfg, args.seconds)
     with activity(f"run {scenario.name} over ROS 2 ({args.mode})"), _naming_changes(args):
-        result = scenario.run(cfg, out, mode=args.mode, seconds=args.seconds, bag_dir=args.bag)
+        bag = None if args.recorder == "off" else args.bag
+        recorder = "process" if args.recorder == "process" else "inprocess"
+        result = scenario.run(cfg, out, mode=args.mode, seconds=args.seconds, bag_dir=bag, recorder=recorder)
     finish_result(scenario.name, result, out, as_json=args.json)
     return 0
 
@@ -235,6 +237,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lockstep (deterministic, plant owns /clock) or realtime (wall clock)")
     p.add_argument("--seconds", type=float, default=None, help="simulated/run time [s]")
     p.add_argument("--bag", type=Path, default=Path("bags"), help="directory for the MCAP bag")
+    p.add_argument("--recorder", choices=["inprocess", "process", "off"], default="inprocess",
+                   help="record in the loop's process (default), in its own process (the colcon recorder "
+                   "executable, as `ros2 bag record`), or not at all")
     p.set_defaults(func=cmd_run)
 
     import importlib

@@ -114,6 +114,7 @@ def run_scenario(
     bag_dir: Path | None = None,
     domain_id: int | None = None,
     node_overrides: dict[str, dict[str, Any]] | None = None,
+    recorder: str = "inprocess",
 ) -> ScenarioResult:
     """Run scenario ``name``'s nodes in-process for ``seconds`` and return metrics, figures and the bag.
 
@@ -121,7 +122,8 @@ def run_scenario(
     megatorque, an adaptive run recorded to the bag plus an ideal-controller
     run, as offline), plus ``rate_hz``, ``tick_interval_p99_ms``,
     ``latency_p50_ms``, ``latency_p99_ms``, ``latency_max_ms``,
-    ``missed_ticks`` and ``bag``.
+    ``missed_ticks`` and ``bag``. ``recorder``: ``inprocess`` (on the loop's executor) or
+    ``process`` (the colcon ``recorder`` executable beside it, :attr:`LoopOptions.recorder`).
     """
     if name not in _RUNNERS:
         raise HarnessError(f"scenario {name!r} has no ROS wiring; wired: {sorted(_RUNNERS)}")
@@ -133,6 +135,7 @@ def run_scenario(
         bag_dir=Path(bag_dir) if bag_dir is not None else Path("bags"),
         domain_id=domain_id,
         node_overrides=dict(node_overrides or {}),
+        recorder=recorder,
     )
     result = _RUNNERS[name](cfg, opts, out_dir)
     metrics = result.metrics

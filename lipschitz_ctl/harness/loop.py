@@ -26,6 +26,9 @@ from ..nodes.recorder import RecorderNode, default_bag_name
 from .params import as_overrides, node_parameters
 from .ros_env import ros_context
 
+#: Where the recorder runs (:attr:`LoopOptions.recorder`).
+RECORDER_CHOICES = ("inprocess", "process")
+
 
 class HarnessError(LipschitzCtlError):
     """The in-process loop could not be brought up or did not finish in time."""
@@ -46,6 +49,9 @@ class LoopOptions:
     match_timeout_s: float = 15.0
     #: The in-process logs keep the last this-many seconds of the run (bounded memory in long runs).
     log_window_s: float = 600.0
+    #: ``inprocess``: the recorder node on the loop's executor; ``process``: the colcon ``recorder``
+    #: executable as its own process (:class:`~lipschitz_ctl.harness.recorder_process.RecorderProcess`).
+    recorder: str = "inprocess"
 
 
 class Loop:
@@ -56,6 +62,8 @@ class Loop:
             raise HarnessError(f"mode must be 'lockstep' or 'realtime', got {opts.mode!r}")
         if not opts.seconds > 0:
             raise HarnessError(f"seconds must be > 0, got {opts.seconds}")
+        if opts.recorder not in RECORDER_CHOICES:
+            raise HarnessError(f"recorder must be one of {list(RECORDER_CHOICES)}, got {opts.recorder!r}")
         self.scenario = scenario
         self.cfg = cfg
         self.opts = opts
@@ -67,6 +75,7 @@ class Loop:
         self.executor: Any = None
         self.bag: Path | None = None
         self.wall_s = 0.0
+        self._diagnostics_before_recorder = 0
 
     # ------------------------------------------------------------------ build / teardown
     def log_capacity(self) -> int:
@@ -105,9 +114,17 @@ class Loop:
                 name = self.opts.bag_name or default_bag_name(f"{self.scenario}-{self.opts.mode}")
                 rec_params = {"mode": self.opts.mode, "use_sim_time": lock, "bag_dir": str(self.opts.bag_dir),
                               "bag_name": name}
-                self.nodes["recorder"] = RecorderNode(
-                    context=self.context, parameter_overrides=self._params("recorder", rec_params)
-                )
+                if self.opts.recorder == "process":
+                    from .recorder_process import RecorderProcess
+
+                    self.nodes["recorder"] = RecorderProcess(
+                        context=self.context, mode=self.opts.mode, bag_dir=self.opts.bag_dir, bag_name=name,
+                        params=dict(self.opts.node_overrides.get("recorder", {})),
+                    )
+                else:
+                    self.nodes["recorder"] = RecorderNode(
+                        context=self.context, parameter_overrides=self._params("recorder", rec_params)
+                    )
                 self.bag = self.nodes["recorder"].path
             self.executor = EventsExecutor(context=self.context)
             for node in self.nodes.values():
@@ -190,6 +207,20 @@ class Loop:
             missing = [f"{lbl}: {pub.get_subscription_count()}/{want}" for lbl, pub, want in links
                        if pub.get_subscription_count() < want]
             raise HarnessError(f"{exc}; unmatched: {missing}") from exc
+        rec = self.nodes.get("recorder")
+        if rec is not None and hasattr(rec, "matched"):  # a recorder process: its own view of the matches
+            need: dict[str, int] = {}
+            for _, pub, want in links:
+                if want:
+                    need[pub.topic_name] = need.get(pub.topic_name, 0) + 1
+
+            def rec_ok() -> bool:
+                return all(rec.matched.get(t, 0) >= n for t, n in need.items())
+
+            self.spin_until(rec_ok, self.opts.match_timeout_s + 15.0, f"the recorder process to match {need}")
+            # /diagnostics published while the process was starting never reached it (volatile QoS)
+            self._diagnostics_before_recorder = sum(
+                node.health.published for node in self.nodes.values() if hasattr(node, "health"))
         if "controller" in self.nodes:
             cmd_sub_ok = lambda: self.nodes["plant"].count_publishers("/joint_commands") >= 1  # noqa: E731
             self.spin_until(cmd_sub_ok, self.opts.match_timeout_s, "the command publisher")
@@ -248,7 +279,8 @@ class Loop:
             "/observer/state": n["observer"].published,
             "/plant/ground_truth": plant.ticks if plant.truth_labels else 0,
             "/plant/origin": 1 if plant.origin_stamp is not None else 0,
-            "/diagnostics": sum(node.health.published for node in n.values() if hasattr(node, "health")),
+            "/diagnostics": sum(node.health.published for node in n.values() if hasattr(node, "health"))
+            - self._diagnostics_before_recorder,
         }
         if plant.pub_clock is not None:
             out["/clock"] = plant.ticks

@@ -5,7 +5,9 @@ topic of :data:`msg_utils.topics.TOPIC_TYPES` with the QoS its publishers
 offer in the run's mode, and writes each message stamped with the node clock
 (sim time in lockstep). The bag is closed cleanly (MCAP summary,
 ``metadata.yaml``) on normal exit and on SIGINT/SIGTERM
-(:func:`lipschitz_ctl.nodes.entry.recorder_main`).
+(:func:`lipschitz_ctl.nodes.entry.recorder_main`). Every ``chunk_flush_s / 2`` the counts of
+written messages are published (when they changed) on :data:`COUNTS_TOPIC`, so a run whose
+recorder is its own process knows when the bag is complete.
 
 A recorder that is killed (SIGKILL, OOM killer, crash) cannot close the bag;
 what it had handed to the OS survives and ``lipschitz-ctl replay --recover``
@@ -32,6 +34,10 @@ from msg_utils.topics import TOPIC_TYPES, message_class
 
 from .common import ParamSpec, declare_validated, in_range, one_of
 from .readiness import MatchReporter
+
+#: Where the recorder reports how many messages of each topic it has written (not recorded itself):
+#: a run that starts the recorder as its own process waits on it before stopping it.
+COUNTS_TOPIC = "/lipschitz_ctl/recorder_counts"
 
 #: Longest chunk_flush_s accepted [s] (a longer one would make a killed recorder lose minutes).
 MAX_CHUNK_FLUSH_S = 60.0
@@ -86,6 +92,12 @@ class RecorderNode(Node):
             for t in wanted
         ]
         self.matches = MatchReporter(self)  # the plant's start-up waits for this (start_nodes)
+        from diagnostic_msgs.msg import DiagnosticStatus
+
+        from msg_utils.qos import latched_profile
+
+        self.pub_counts = self.create_publisher(DiagnosticStatus, COUNTS_TOPIC, latched_profile())
+        self._counts_sent: dict[str, int] | None = None
         # Wall-clock timer (steady, also under sim time): the last chunk of an idle bag gets flushed too.
         self.flush_timer = self.create_timer(age / 2, self._flush_due, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(wanted)} topics to {self.path}")
@@ -103,6 +115,19 @@ class RecorderNode(Node):
     def _flush_due(self) -> None:
         if self.writer.is_open:
             self.writer.flush_due()
+            self.report_counts()
+
+    def report_counts(self) -> None:
+        """Publish the written-message counts on :data:`COUNTS_TOPIC` if they changed."""
+        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+        counts = self.writer.counts
+        if counts == self._counts_sent:
+            return
+        self._counts_sent = dict(counts)
+        msg = DiagnosticStatus(name=self.get_name(), hardware_id="recorder_counts", message=str(self.path))
+        msg.values = [KeyValue(key=t, value=str(n)) for t, n in counts.items()]
+        self.pub_counts.publish(msg)
 
     @property
     def counts(self) -> dict[str, int]:

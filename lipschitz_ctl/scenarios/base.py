@@ -197,9 +197,10 @@ def ros_run(name: str) -> RunFn:
         mode: str = "lockstep",
         seconds: float | None = None,
         bag_dir: Path | None = None,
+        recorder: str = "inprocess",
     ) -> ScenarioResult:
         from ..harness import run_scenario
 
-        return run_scenario(name, cfg, out_dir, mode=mode, seconds=seconds, bag_dir=bag_dir)
+        return run_scenario(name, cfg, out_dir, mode=mode, seconds=seconds, bag_dir=bag_dir, recorder=recorder)
 
     return _run
