@@ -112,13 +112,14 @@ def instrumented(timers: Timers) -> Iterator[None]:
     patch(sample_consumer.SampleConsumer, "_on_origin", by_self("callback"))
     patch(controller.ControllerNode, "_on_array", fixed("controller", "callback"))
     patch(suite_node.SuiteNode, "admit", by_self("admission / checks"))
-    for name in ("make_joint_state", "make_array", "read_array"):
-        patch(plant, name, fixed("plant", "conversion"))
-    patch(sample_consumer, "read_joint_state", lambda a: ("consumers (3)", "conversion"))
-    for name in ("make_array", "read_array"):
-        patch(controller, name, fixed("controller", "conversion"))
-    patch(estimator, "make_array", fixed("estimator", "conversion"))
-    patch(observer, "make_array", fixed("observer", "conversion"))
+    # the conversion functions each node module imported (message objects before issue 13, CDR after)
+    conv = ("make_joint_state", "make_array", "read_array", "read_joint_state", "joint_state_cdr", "array_cdr",
+            "read_array_cdr", "read_joint_state_cdr", "stamp_cdr")
+    for module, node in ((plant, "plant"), (controller, "controller"), (estimator, "estimator"),
+                         (observer, "observer"), (sample_consumer, "consumers (3)")):
+        for name in conv:
+            if hasattr(module, name):
+                patch(module, name, fixed(node, "conversion"))
     patch(Publisher, "publish", lambda a: (TOPIC_NODE.get(a[0].topic_name, "diagnostics"), "publish"))
     patch(LifecycleDriver, "write", fixed("plant", "numerics"))
     patch(LifecycleDriver, "read", fixed("plant", "numerics"))

@@ -35,14 +35,16 @@ def cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def ours(mode: str, seconds: float, bag_dir: Path, *, record: bool = True) -> tuple[dict[str, Any], Path | None]:
+def ours(mode: str, seconds: float, bag_dir: Path, *, record: bool = True,
+         recorder: str = "inprocess") -> tuple[dict[str, Any], Path | None]:
     from lipschitz_ctl.config import load_scenario_config
     from lipschitz_ctl.harness import Loop, LoopOptions
     from lipschitz_ctl.harness.results import timing_metrics
 
     cfg = load_scenario_config("megatorque")
-    with Loop("megatorque", cfg, LoopOptions(mode=mode, seconds=seconds, bag_dir=bag_dir, record=record,
-                                             bag_name=f"bench-{mode}")) as loop:
+    opts = LoopOptions(mode=mode, seconds=seconds, bag_dir=bag_dir, record=record, recorder=recorder,
+                       bag_name=f"bench-{mode}-{recorder}-{time.time_ns()}")
+    with Loop("megatorque", cfg, opts) as loop:
         c0 = cpu_s()
         loop.run()
         cpu = cpu_s() - c0
@@ -166,6 +168,57 @@ def baseline(seconds: float, *, lockstep: bool = False) -> dict[str, Any]:
     }
 
 
+def numerics_alone(seconds: float) -> dict[str, float]:
+    """µs per tick of the four nodes' numerics without ROS: the closed loop of the same library calls.
+
+    Driver write + read (the plant), the observer's and the estimator's ``step`` and the control
+    law's ``compute`` (adapters, as the nodes call them), on ``seconds`` of the Megatorque run;
+    wall and CPU time of this single thread (the "limit" of the targets adds them to the trivial
+    nodes' figures).
+    """
+    from lipschitz_ctl.config import load_scenario_config
+    from lipschitz_ctl.nodes import adapters
+    from msg_utils.conversions import JointSample
+
+    cfg = load_scenario_config("megatorque")
+    dt = float(cfg["drive"]["control_period"])
+    names = ("base", "elbow")
+    drv = adapters.make_driver("megatorque", cfg)
+    drv.configure()
+    drv.activate()
+    obs = adapters.make_observer("megatorque", cfg)
+    est = adapters.make_estimator("megatorque", cfg)
+    law = adapters.make_control_law("megatorque", cfg)
+    assert est is not None
+    n = int(seconds / dt)
+    parts = {"plant": 0.0, "observer": 0.0, "estimator": 0.0, "controller": 0.0}
+    clock = time.perf_counter
+    w0, c0 = clock(), time.thread_time()
+    r = drv.read()
+    for k in range(n):
+        t = k * dt
+        t1 = clock()
+        sample = JointSample(names, r.position, r.velocity, r.effort, t)
+        obs.step(t, dt, sample)
+        t2 = clock()
+        values = est.step(t, dt, sample)
+        t3 = clock()
+        effort = law.compute(adapters.ControlInputs(t=t, dt=dt, joint_states=sample, estimate=values))
+        t4 = clock()
+        drv.write(effort)
+        r = drv.read()
+        t5 = clock()
+        parts["observer"] += t2 - t1
+        parts["estimator"] += t3 - t2
+        parts["controller"] += t4 - t3
+        parts["plant"] += t5 - t4
+    wall, cpu = clock() - w0, time.thread_time() - c0
+    out = {f"{k}_us": 1e6 * v / n for k, v in parts.items()}
+    out["per_tick_us"] = 1e6 * wall / n
+    out["per_tick_cpu_us"] = 1e6 * cpu / n
+    return out
+
+
 def replay_numbers(bag: Path) -> dict[str, Any]:
     from rosbags.highlevel import AnyReader
 
@@ -190,36 +243,72 @@ def replay_numbers(bag: Path) -> dict[str, Any]:
     }
 
 
+def _ratio(a: Any, b: Any) -> float | None:
+    return float(a) / float(b) if isinstance(a, (int, float)) and isinstance(b, (int, float)) and b else None
+
+
 def run(quick: bool = False) -> Any:
     """``lipschitz-ctl bench`` entry: real time and lockstep next to the trivial-node baselines, and replay."""
+    import os
+
     from lipschitz_ctl.bench import BenchResult
 
     seconds = 5.0 if quick else 30.0
+    load0 = os.getloadavg()
     # The baseline is four trivial nodes, so the like-for-like rows are our four nodes without the
     # recorder; the recorded run (what `lipschitz-ctl run` does) is reported beside them.
     with tempfile.TemporaryDirectory() as tmp:
+        num = numerics_alone(min(seconds, 10.0))
         b_rt = baseline(seconds)
         rt, _ = ours("realtime", seconds, Path(tmp), record=False)
         rt_rec, _ = ours("realtime", seconds, Path(tmp))
         b_ls = baseline(seconds, lockstep=True)
         ls, _ = ours("lockstep", seconds, Path(tmp), record=False)
         ls_rec, bag = ours("lockstep", seconds, Path(tmp))
+        from lipschitz_ctl.harness import HarnessError
+
+        try:
+            ls_proc, _ = ours("lockstep", seconds, Path(tmp), recorder="process")
+        except HarnessError as exc:  # e.g. the process fell behind and a reliable keep-last writer overwrote
+            ls_proc = {"lockstep_cycles_per_s": None, "error": str(exc)[-400:]}
         rp = replay_numbers(bag) if bag is not None else {}
+    load1 = os.getloadavg()
+    # the physical limit: the trivial topology's cycle plus the numerics measured alone, same run
+    limit_cycle_s = 1.0 / b_ls["lockstep_cycles_per_s"] + 1e-6 * num["per_tick_us"]
+    limit_cps = 1.0 / limit_cycle_s
+    numerics_cpu_percent = 100.0 * 1e-6 * num["per_tick_cpu_us"] * 500.0  # at 500 Hz
+    limit_cpu = b_rt["cpu_percent"] + numerics_cpu_percent
     rows: list[list[Any]] = []
     for k in ("rate_hz", "tick_interval_p50_ms", "tick_interval_p99_ms", "tick_interval_max_ms", "latency_p50_ms",
               "latency_p99_ms", "latency_max_ms", "missed_ticks", "cpu_percent"):
         ours_v, base_v = rt.get(k), b_rt.get(k)
-        ratio = ours_v / base_v if isinstance(ours_v, (int, float)) and base_v else None
+        ratio = _ratio(ours_v, base_v)
         rows.append([f"real time: {k}", ours_v, "-" if base_v is None else base_v, "-" if ratio is None else ratio])
     rows.append(["real time: ticks late by > 1 period", rt.get("ticks_late_by_more_than_one_period"), "-", "-"])
-    for k in ("rate_hz", "tick_interval_p99_ms", "latency_p99_ms", "missed_ticks", "cpu_percent"):
-        rows.append([f"real time + recorder: {k}", rt_rec.get(k), "-", "-"])
+    for k in ("rate_hz", "tick_interval_p99_ms", "tick_interval_max_ms", "latency_p99_ms", "missed_ticks",
+              "cpu_percent"):
+        ratio = _ratio(rt_rec.get(k), b_rt.get(k))
+        rows.append([f"real time + recorder: {k}", rt_rec.get(k), b_rt.get(k, "-"), "-" if ratio is None else ratio])
+    rows.append(["real time: CPU vs limit (trivial + numerics CPU)", rt.get("cpu_percent"), limit_cpu,
+                 _ratio(rt.get("cpu_percent"), limit_cpu)])
+    rows.append(["real time + recorder: CPU vs limit", rt_rec.get("cpu_percent"), limit_cpu,
+                 _ratio(rt_rec.get("cpu_percent"), limit_cpu)])
     rows.append(["lockstep: cycles per wall second", ls["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"],
                  ls["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"]])
-    rows.append(["lockstep + recorder: cycles per wall second", ls_rec["lockstep_cycles_per_s"], "-", "-"])
+    rows.append(["lockstep + recorder: cycles per wall second", ls_rec["lockstep_cycles_per_s"],
+                 b_ls["lockstep_cycles_per_s"], ls_rec["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"]])
+    rows.append(["lockstep + recorder process: cycles per wall second",
+                 ls_proc["lockstep_cycles_per_s"] or ls_proc.get("error"), b_ls["lockstep_cycles_per_s"],
+                 _ratio(ls_proc["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"]) or "-"])
+    rows.append(["lockstep + recorder vs limit (trivial cycle + numerics)", ls_rec["lockstep_cycles_per_s"], limit_cps,
+                 ls_rec["lockstep_cycles_per_s"] / limit_cps])
+    for k in ("plant", "observer", "estimator", "controller"):
+        rows.append([f"numerics alone: {k} [µs per tick]", num[f"{k}_us"], "-", "-"])
+    rows.append(["numerics alone: all [µs per tick]", num["per_tick_us"], "-", "-"])
     rows.append(["replay: × real time (estimator + observer)", rp.get("speed_x_realtime"), "-", "-"])
     rows.append(["replay: × real time incl. bag reading", rp.get("speed_x_realtime_including_io"),
-                 rp.get("rosbags_x_realtime"), "-"])
+                 rp.get("rosbags_x_realtime"), _ratio(rp.get("speed_x_realtime_including_io"),
+                                                      rp.get("rosbags_x_realtime")) or "-"])
     rows.append(["replay: identical to live estimates", rp.get("identical_to_live"), "-", "-"])
     summary = {
         "realtime": {
@@ -234,21 +323,42 @@ def run(quick: bool = False) -> Any:
             "baseline_latency_p99_ms": b_rt.get("latency_p99_ms"),
         },
         "realtime_with_recorder": {k: rt_rec.get(k) for k in ("rate_hz", "tick_interval_p99_ms", "latency_p99_ms",
-                                                              "missed_ticks", "cpu_percent")},
+                                                              "missed_ticks", "cpu_percent", "tick_interval_max_ms")},
         "lockstep_cycles_per_s": ls["lockstep_cycles_per_s"],
         "lockstep_with_recorder_cycles_per_s": ls_rec["lockstep_cycles_per_s"],
+        "lockstep_with_recorder_process_cycles_per_s": ls_proc["lockstep_cycles_per_s"],
+        "lockstep_with_recorder_process_error": ls_proc.get("error"),
         "baseline_lockstep_cycles_per_s": b_ls["lockstep_cycles_per_s"],
         "replay_speed_x_realtime": rp.get("speed_x_realtime"),
         "replay_speed_x_realtime_including_io": rp.get("speed_x_realtime_including_io"),
         "rosbags_read_x_realtime": rp.get("rosbags_x_realtime"),
+        # issue 13's ratios, all from this run (see the notes for which run each one uses)
+        "lockstep_ratio_to_trivial": ls_rec["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"],
+        "lockstep_ratio_to_limit": ls_rec["lockstep_cycles_per_s"] / limit_cps,
+        "lockstep_limit_cycles_per_s": limit_cps,
+        "cpu_ratio_to_trivial": _ratio(rt.get("cpu_percent"), b_rt.get("cpu_percent")),
+        "cpu_ratio_to_limit": _ratio(rt.get("cpu_percent"), limit_cpu),
+        "cpu_ratio_to_limit_with_recorder": _ratio(rt_rec.get("cpu_percent"), limit_cpu),
+        "cpu_limit_percent": limit_cpu,
+        "latency_ratio_to_trivial": _ratio(rt_rec.get("latency_p99_ms"), b_rt.get("latency_p99_ms")),
+        "missed_ticks_trivial": b_rt.get("missed_ticks"),
+        "tick_interval_max_ms_trivial": b_rt.get("tick_interval_max_ms"),
+        "numerics_alone_us": num,
+        "load_average": [load0[0], load1[0]],
     }
     return BenchResult(
         title=f"ROS 2 loop: Megatorque nodes vs four trivial nodes, same topology, same process ({seconds:g} s)",
-        columns=["quantity", "our four nodes", "baseline: four trivial nodes / plain rosbags", "ratio"],
+        columns=["quantity", "our four nodes", "baseline: four trivial nodes / limit / plain rosbags", "ratio"],
         rows=rows,
         summary=summary,
-        notes=["targets: >= 499.5 Hz, tick p99 <= 2.3 ms, latency p99 <= 1 ms, CPU <= 1.5x baseline, "
-               "lockstep >= 3000 cycles/s, replay >= 50x real time"],
+        notes=["targets (issue 13): lockstep + recorder >= 0.8x limit; real-time CPU <= 1.25x limit without "
+               "the recorder, <= 1.5x with it; latency p99 <= 1 ms and <= 1.5x trivial; missed ticks <= 2x "
+               "trivial's and no tick interval above 3x trivial's maximum, recorder on; replay incl. reading "
+               ">= 50x and >= plain rosbags",
+               "limit = trivial nodes' lockstep cycle + the numerics measured alone (this run); CPU limit = trivial "
+               "nodes' real-time CPU + numerics CPU at 500 Hz; lockstep ratios and latency/missed-tick ratios use "
+               "the recorded runs, cpu_ratio_to_trivial / cpu_ratio_to_limit the run without the recorder",
+               f"load average (1 min) {load0[0]:.2f} at the start, {load1[0]:.2f} at the end (shared machine)"],
     )
 
 

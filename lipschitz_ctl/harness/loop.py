@@ -264,9 +264,12 @@ class Loop:
             try:
                 self.spin_until(self.recorder_complete, 10.0 if self.opts.mode == "lockstep" else 2.0,
                                 "the recorder to receive every message")
-            except HarnessError:
+            except HarnessError as exc:
                 if self.opts.mode == "lockstep":  # reliable QoS: a missing message is a bug
-                    raise
+                    counts = self.nodes["recorder"].counts
+                    short = {t: f"{counts.get(t, 0)}/{c}" for t, c in self.published_counts().items()
+                             if counts.get(t, 0) < c}
+                    raise HarnessError(f"{exc} (recorded/published: {short})") from exc
                 # real time: best-effort topics may lose samples; the deficit is reported, not hidden
 
     def published_counts(self) -> dict[str, int]:
