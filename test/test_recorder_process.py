@@ -40,7 +40,9 @@ def test_process_recorder_bag_equals_the_in_process_bag(tmp_path):
 
     bag_p, pub_p, counts_p = _run(tmp_path, "proc", "process")
     bag_i, _pub_i, _ = _run(tmp_path, "inproc", "inprocess")
-    assert all(counts_p[t] == n for t, n in pub_p.items()), (counts_p, pub_p)
+    # per-tick topics exactly; /diagnostics (1-s wall-clock timers) from about when the process matched
+    assert all(counts_p[t] == n for t, n in pub_p.items() if t != "/diagnostics"), (counts_p, pub_p)
+    assert counts_p["/diagnostics"] >= pub_p["/diagnostics"]
     assert pub_p["/joint_states"] == 500
     msgs_p = bags.read_raw(bag_p, list(TICK_TOPICS)).messages
     msgs_i = bags.read_raw(bag_i, list(TICK_TOPICS)).messages

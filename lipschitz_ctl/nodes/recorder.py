@@ -5,8 +5,8 @@ topic of :data:`msg_utils.topics.TOPIC_TYPES` with the QoS its publishers
 offer in the run's mode, and writes each message stamped with the node clock
 (sim time in lockstep). The bag is closed cleanly (MCAP summary,
 ``metadata.yaml``) on normal exit and on SIGINT/SIGTERM
-(:func:`lipschitz_ctl.nodes.entry.recorder_main`). Every ``chunk_flush_s / 2`` the counts of
-written messages are published (when they changed) on :data:`COUNTS_TOPIC`, so a run whose
+(:func:`lipschitz_ctl.nodes.entry.recorder_main`). The counts of written messages are published
+(when they changed, at most every :data:`COUNTS_PERIOD_S`) on :data:`COUNTS_TOPIC`, so a run whose
 recorder is its own process knows when the bag is complete.
 
 A recorder that is killed (SIGKILL, OOM killer, crash) cannot close the bag;
@@ -38,6 +38,8 @@ from .readiness import MatchReporter
 #: Where the recorder reports how many messages of each topic it has written (not recorded itself):
 #: a run that starts the recorder as its own process waits on it before stopping it.
 COUNTS_TOPIC = "/lipschitz_ctl/recorder_counts"
+#: Shortest interval between two count reports [s] (a report costs ~0.5 ms; 10 µs per 2-ms tick at 20 Hz).
+COUNTS_PERIOD_S = 0.25
 
 #: Longest chunk_flush_s accepted [s] (a longer one would make a killed recorder lose minutes).
 MAX_CHUNK_FLUSH_S = 60.0
@@ -98,6 +100,7 @@ class RecorderNode(Node):
 
         self.pub_counts = self.create_publisher(DiagnosticStatus, COUNTS_TOPIC, latched_profile())
         self._counts_sent: dict[str, int] | None = None
+        self._counts_sent_at = -1e9
         # Wall-clock timer (steady, also under sim time): the last chunk of an idle bag gets flushed too.
         self.flush_timer = self.create_timer(age / 2, self._flush_due, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(wanted)} topics to {self.path}")
@@ -118,13 +121,18 @@ class RecorderNode(Node):
             self.report_counts()
 
     def report_counts(self) -> None:
-        """Publish the written-message counts on :data:`COUNTS_TOPIC` if they changed."""
+        """Publish the written-message counts on :data:`COUNTS_TOPIC` if they changed (at most every
+        :data:`COUNTS_PERIOD_S`, steady clock)."""
+        import time
+
         from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
         counts = self.writer.counts
-        if counts == self._counts_sent:
+        now = time.monotonic()
+        if counts == self._counts_sent or now - self._counts_sent_at < COUNTS_PERIOD_S:
             return
         self._counts_sent = dict(counts)
+        self._counts_sent_at = now
         msg = DiagnosticStatus(name=self.get_name(), hardware_id="recorder_counts", message=str(self.path))
         msg.values = [KeyValue(key=t, value=str(n)) for t, n in counts.items()]
         self.pub_counts.publish(msg)
