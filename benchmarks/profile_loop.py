@@ -195,6 +195,36 @@ def run_loop(mode: str, seconds: float, record: bool, tmp: Path) -> tuple[int, f
         return int(loop.nodes["plant"].ticks), loop.wall_s, th, cpu
 
 
+#: A profile, not a figure of the summary table: runs only when named (``lipschitz-ctl bench --only profile_loop``).
+SLOW = True
+
+
+def run(quick: bool = False) -> Any:
+    """``lipschitz-ctl bench --only profile_loop``: the breakdown of a lockstep and a real-time run."""
+    import os
+
+    from lipschitz_ctl.bench import BenchResult
+
+    seconds = 3.0 if quick else 10.0
+    rows: list[list[Any]] = []
+    notes = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for mode in ("lockstep", "realtime"):
+            timers = Timers()
+            with instrumented(timers):
+                ticks, wall, th, cpu = run_loop(mode, seconds, True, Path(tmp))
+            notes.append(f"{mode}: {ticks} ticks in {wall:.2f} s, process CPU {100 * cpu / wall:.0f} % of a core, "
+                         f"load average {os.getloadavg()[0]:.2f}")
+            rows += [[mode, node, part, v] for node, part, v, _n in table(timers, ticks, wall, th, cpu)]
+    return BenchResult(
+        title=f"Per-tick CPU of the Megatorque ROS loop by node and part (recorder on, {seconds:g} s per mode)",
+        columns=["mode", "node", "part", "µs per tick (executor-thread CPU)"],
+        rows=rows,
+        summary={"profile_loop_us_per_tick": rows},
+        notes=notes,
+    )
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
