@@ -79,7 +79,6 @@ def instrumented(timers: Timers) -> Iterator[None]:
 
     from lipschitz_ctl.drivers.base import LifecycleDriver
     from lipschitz_ctl.nodes import (
-        adapters,
         common,
         controller,
         estimator,
@@ -90,6 +89,7 @@ def instrumented(timers: Timers) -> Iterator[None]:
         sample_consumer,
         suite_node,
     )
+    from lipschitz_ctl.pipelines import megatorque as arm
 
     saved: list[tuple[Any, str, Any]] = []
 
@@ -123,10 +123,10 @@ def instrumented(timers: Timers) -> Iterator[None]:
     patch(Publisher, "publish", lambda a: (TOPIC_NODE.get(a[0].topic_name, "diagnostics"), "publish"))
     patch(LifecycleDriver, "write", fixed("plant", "numerics"))
     patch(LifecycleDriver, "read", fixed("plant", "numerics"))
-    patch(adapters.ArmVelocityObserver, "step", fixed("observer", "numerics"))
-    patch(adapters.ArmEstimator, "step", fixed("estimator", "numerics"))
-    patch(adapters.ArmAdaptiveLaw, "compute", fixed("controller", "numerics"))
-    patch(adapters.ArmIdealLaw, "compute", fixed("controller", "numerics"))
+    patch(arm.ArmVelocityObserver, "update", fixed("observer", "numerics"))
+    patch(arm.ArmEstimator, "update", fixed("estimator", "numerics"))
+    patch(arm.ArmAdaptiveLaw, "update", fixed("controller", "numerics"))
+    patch(arm.ArmIdealLaw, "update", fixed("controller", "numerics"))
     patch(common.Health, "publish", fixed("diagnostics", "/diagnostics timers"))
     patch(readiness.MatchReporter, "check", fixed("diagnostics", "start-up handshake timers"))
     patch(TimeSource, "clock_callback", fixed("diagnostics", "sim-time /clock callbacks (TimeSource)"))

@@ -171,25 +171,26 @@ def baseline(seconds: float, *, lockstep: bool = False) -> dict[str, Any]:
 def numerics_alone(seconds: float) -> dict[str, float]:
     """µs per tick of the four nodes' numerics without ROS: the closed loop of the same library calls.
 
-    Driver write + read (the plant), the observer's and the estimator's ``step`` and the control
-    law's ``compute`` (adapters, as the nodes call them), on ``seconds`` of the Megatorque run;
+    Driver write + read (the plant), the observer's and the estimator's ``update`` and the control
+    law's ``update`` (the scenario runtime's, as the nodes call them), on ``seconds`` of the Megatorque run;
     wall and CPU time of this single thread (the "limit" of the targets adds them to the trivial
     nodes' figures).
     """
     from lipschitz_ctl.config import load_scenario_config
-    from lipschitz_ctl.nodes import adapters
+    from lipschitz_ctl.runtime.registry import get_runtime
+    from lipschitz_ctl.runtime.ticks import ControlInputs
     from msg_utils.conversions import JointSample
 
     cfg = load_scenario_config("megatorque")
     dt = float(cfg["drive"]["control_period"])
     names = ("base", "elbow")
-    drv = adapters.make_driver("megatorque", cfg)
+    setup = get_runtime("megatorque").setup(cfg)
+    drv = setup.driver()
     drv.configure()
     drv.activate()
-    obs = adapters.make_observer("megatorque", cfg)
-    est = adapters.make_estimator("megatorque", cfg)
-    law = adapters.make_control_law("megatorque", cfg)
-    assert est is not None
+    obs = setup.observer()
+    est = setup.estimator()
+    law = setup.law()
     n = int(seconds / dt)
     parts = {"plant": 0.0, "observer": 0.0, "estimator": 0.0, "controller": 0.0}
     clock = time.perf_counter
@@ -199,11 +200,11 @@ def numerics_alone(seconds: float) -> dict[str, float]:
         t = k * dt
         t1 = clock()
         sample = JointSample(names, r.position, r.velocity, r.effort, t)
-        obs.step(t, dt, sample)
+        obs.update(t, dt, sample)
         t2 = clock()
-        values = est.step(t, dt, sample)
+        values = est.update(t, dt, sample)
         t3 = clock()
-        effort = law.compute(adapters.ControlInputs(t=t, dt=dt, joint_states=sample, estimate=values))
+        effort = law.update(t, dt, ControlInputs(joint_states=sample, estimate=values))
         t4 = clock()
         drv.write(effort)
         r = drv.read()

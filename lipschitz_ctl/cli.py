@@ -34,6 +34,7 @@ Handler = Callable[[argparse.Namespace], int]
 #: Modules that each add one subcommand through ``add_command(subparsers)``.
 EXTRA_COMMAND_MODULES = (
     "lipschitz_ctl.replay", "lipschitz_ctl.report", "lipschitz_ctl.bench", "lipschitz_ctl.certify",
+    "lipschitz_ctl.baginfo",
 )
 
 
@@ -98,8 +99,10 @@ def _add_config_args(p: argparse.ArgumentParser, *, scenario_optional: bool = Fa
 
 
 def cmd_list(args: argparse.Namespace) -> int:
+    from .runtime.registry import ros_run_names
     from .scenarios import all_scenarios
 
+    ros_names = ros_run_names()
     rows = [
         {
             "name": s.name,
@@ -107,7 +110,7 @@ def cmd_list(args: argparse.Namespace) -> int:
             "summary": s.summary,
             "design": s.design is not None,
             "simulate": s.simulate is not None,
-            "run": s.run is not None,
+            "run": s.name in ros_names,
         }
         for s in all_scenarios().values()
     ]
@@ -174,8 +177,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
-    if scenario.run is None:
+    from .runtime.registry import ros_run_names
+
+    if scenario.name not in ros_run_names():
         raise ConfigError(f"scenario {scenario.name!r} has no ROS run; try `simulate`")
+    from .harness import run_scenario
+
     out = args.out or Path("out") / f"{scenario.name}-ros"
     cfg = _scenario_config(args)
     if args.seconds is not None:
@@ -185,7 +192,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     with activity(f"run {scenario.name} over ROS 2 ({args.mode})"), _naming_changes(args):
         bag = None if args.recorder == "off" else args.bag
         recorder = "process" if args.recorder == "process" else "inprocess"
-        result = scenario.run(cfg, out, mode=args.mode, seconds=args.seconds, bag_dir=bag, recorder=recorder)
+        result = run_scenario(scenario.name, cfg, out, mode=args.mode, seconds=args.seconds, bag_dir=bag,
+                              recorder=recorder)
     finish_result(scenario.name, result, out, as_json=args.json)
     return 0
 

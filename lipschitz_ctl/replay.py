@@ -1,14 +1,12 @@
 """``lipschitz-ctl replay BAG``: the estimator and observer offline over a recorded run.
 
 Offline (default): the joint states of the bag are decoded in one batch
-(the decoding, checks and time order of
-:class:`~lipschitz_ctl.drivers.bag_replay.BagReplayDriver`) and fed, as fast
-as possible, to the estimator and observer the nodes use: for the arm
-through their batch ``run`` methods (bit for bit the node adapters' per-sample
-``step``, with the inputs validated once, not at every sample), for the other
-scenarios through the node adapters themselves. The estimates are compared
-with the ground truth recorded in the bag and with the estimates the nodes
-published live (a lockstep bag must be reproduced exactly). ``--publish``
+(:func:`~lipschitz_ctl.drivers.bag_replay.joint_state_arrays`, the decoding, checks and time
+order of :class:`~lipschitz_ctl.drivers.bag_replay.BagReplayDriver`) and fed, as fast as
+possible, to the estimator and observer of the scenario's runtime — the tick pipeline the
+nodes run (``update(t, period, sample)``), so a lockstep bag is reproduced exactly by
+construction. The estimates are compared with the ground truth recorded in the bag (the
+runtime's ``replay_errors``) and with the estimates the nodes published live (matched by label). ``--publish``
 instead plays every recorded message back onto its topic, with a
 ``/clock``, at ``--rate`` × the recorded pace.
 
@@ -28,11 +26,13 @@ from typing import Any
 import numpy as np
 
 from msg_utils import bags
+from msg_utils.codec import Layout
+from msg_utils.conversions import JointSample
 from msg_utils.topics import CLOCK, ESTIMATE, GROUND_TRUTH, JOINT_STATES, OBSERVER_STATE, TOPIC_TYPES
 
+from .drivers.bag_replay import JointStateArrays
 from .errors import BagError, ConfigError
-
-JOINTS_TO_SCENARIO = {("base", "elbow"): "megatorque", ("motor",): "flexible-link"}
+from .runtime.spec import RunLogs, RuntimeSetup
 
 
 @dataclass
@@ -57,100 +57,34 @@ def _arrays(messages: list[bags.RawMessage], topic: str) -> Recorded | None:
     return Recorded(batch.labels, {float(s): batch.values[i] for i, s in enumerate(batch.stamp)})
 
 
-def _scenario_of(names: tuple[str, ...]) -> str:
-    for joints, scenario in JOINTS_TO_SCENARIO.items():
-        if set(joints) == set(names):
-            return scenario
-    raise ConfigError(f"cannot tell the scenario from joints {list(names)}; pass --scenario")
+def _by_name(rec: Recorded | None, layout: Layout | None) -> Recorded | None:
+    """``rec`` with its values in ``layout``'s order, matched by label (None if the labels differ)."""
+    if rec is None or layout is None:
+        return rec
+    if set(rec.labels) != set(layout.labels) or len(rec.labels) != len(layout.labels):
+        return None
+    order = [rec.labels.index(k) for k in layout.labels]
+    return Recorded(layout.labels, {s: v[order] for s, v in rec.by_stamp.items()})
 
 
-@dataclass
-class JointStates:
-    """The bag's joint states in time order, joints in the scenario's order: stamps (N,), arrays (N, n)."""
-
-    stamp: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    effort: np.ndarray
-
-
-def _joint_states(bag: Path | str, messages: list[bags.RawMessage], joint_names: tuple[str, ...]) -> JointStates:
-    """Decode every ``/joint_states`` message in one batch, as ``BagReplayDriver`` does (same checks and order).
-
-    Raises
-    ------
-    BagError
-        Undecodable joint states or joints other than ``joint_names``.
-    """
-    from msg_utils.batch_decode import decode_joint_states
-    from msg_utils.errors import MalformedMessageError
-
-    try:
-        batch = decode_joint_states([m.data for m in messages if m.topic == JOINT_STATES])
-    except MalformedMessageError as exc:
-        raise BagError(f"bag {bag}: {JOINT_STATES} cannot be decoded ({exc})") from exc
-    if set(batch.names) != set(joint_names):
-        raise BagError(f"bag {bag} records joints {list(batch.names)}, expected {list(joint_names)}")
-    order = [batch.names.index(n) for n in joint_names]
-    idx = np.argsort(batch.stamp, kind="stable")
-    rows = np.ix_(idx, np.array(order, dtype=np.intp))
-    return JointStates(batch.stamp[idx], batch.position[rows], batch.velocity[rows], batch.effort[rows])
-
-
-def _replay_arm(
-    cfg: Mapping[str, Any], dt: float, js: JointStates, times: list[float], observer_params: Mapping[str, Any]
-) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-    """Megatorque: the estimator and observer over all samples through their batch ``run`` methods.
-
-    Row k equals what the node adapters (``ArmEstimator``, ``ArmVelocityObserver``)
-    return for sample k, bit for bit: same inner classes, same arithmetic, the
-    inputs validated once instead of per sample.
-    """
-    from .controllers.mechanical import BaseLinkEstimator
-    from .estimation.joint_velocity_observer import JointVelocityObserver
-    from .nodes.adapters import ARM_ESTIMATE_LABELS, periods_between
-
-    est = BaseLinkEstimator.from_config(cfg).run(times, dt, js.position[:, 0], js.velocity[:, 0])
-    # pack_arm_estimate, for all rows at once: theta_hat, theta_star, phi_star, t0, reset
-    E = np.column_stack([est.theta_hat, est.theta_star, est.phi_star, est.t0, est.reset.astype(float)])
-    observer = JointVelocityObserver.from_config(
-        cfg, bandwidth=float(observer_params.get("velocity_bandwidth", 60.0)),
-        use_model=bool(observer_params.get("use_model", True)),
-    )
-    periods = [periods_between(p, t, dt) for p, t in zip([None, *times[:-1]], times)]
-    O = observer.run(times, js.position, js.effort, periods)
-    return E, O, ARM_ESTIMATE_LABELS
-
-
-def _replay_adapters(
-    name: str, cfg: Mapping[str, Any], dt: float, joint_names: tuple[str, ...], js: JointStates, times: list[float],
-    *, method: str = "adaptive", observer_params: Mapping[str, Any] | None = None,
-) -> tuple[np.ndarray | None, np.ndarray, tuple[str, ...]]:
-    """The node adapters sample by sample (estimate rows or None, observer rows, labels).
-
-    Used for the scenarios without batch methods, for the arm's identification
-    methods (``method`` = ``ls`` / ``gradient``, the estimator node's ``method`` parameter) and
-    for bags with gaps longer than the observers' re-anchoring cap (the nodes restart the
-    observer there) or with the loop open (zero effort twice in a row: the estimator holds its
-    adaptation); the batch path has neither branch.
-    """
-    from msg_utils.conversions import JointSample
-
-    from .nodes.adapters import make_estimator, make_observer
-
-    op = observer_params or {}
-    estimator = make_estimator(name, cfg, method=method)
-    observer = make_observer(name, cfg, bandwidth=float(op.get("velocity_bandwidth", 60.0)),
-                             use_model=bool(op.get("use_model", True)))
+def _replay_ticks(setup: RuntimeSetup, js: JointStateArrays, times: list[float], *, method: str,
+                  observer_params: Mapping[str, Any]) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The scenario's estimator and observer ``update`` over every sample (the nodes' own tick pipeline)."""
+    rt = setup.runtime
+    names = rt.joint_names
+    dt = setup.period
+    estimator = setup.estimator(method) if rt.has_estimator else None
+    observer = setup.observer(observer_params) if rt.has_observer else None
     est_rows: list[np.ndarray] = []
     obs_rows: list[np.ndarray] = []
     for k, t in enumerate(times):
-        sample = JointSample(joint_names, js.position[k], js.velocity[k], js.effort[k], float(js.stamp[k]))
+        sample = JointSample(names, js.position[k], js.velocity[k], js.effort[k], float(js.stamp[k]))
         if estimator is not None:
-            est_rows.append(estimator.step(t, dt, sample))
-        obs_rows.append(observer.step(t, dt, sample))
-    E = np.array(est_rows) if estimator is not None else None
-    return E, np.array(obs_rows), estimator.labels if estimator is not None else ()
+            est_rows.append(estimator.update(t, dt, sample))
+        if observer is not None:
+            obs_rows.append(observer.update(t, dt, sample))
+    return (np.array(est_rows) if estimator is not None else None), \
+        (np.array(obs_rows) if observer is not None else None)
 
 
 def replay_offline(
@@ -160,26 +94,34 @@ def replay_offline(
     cfg: Mapping[str, Any] | None = None,
     recover: bool = False,
     observer_params: Mapping[str, Any] | None = None,
-    method: str = "adaptive",
+    method: str = "",
 ) -> dict[str, Any]:
     """Run the scenario's estimator and observer over the bag's joint states; compare; time it.
 
     ``method`` is the estimator node's ``method`` parameter the bag was recorded
-    with (``adaptive``, or the identification methods ``ls`` / ``gradient``).
+    with ('' = the runtime's default: for the arm ``adaptive``; or the identification
+    methods ``ls`` / ``gradient``). ``observer_params`` are the observer node's
+    parameters (``velocity_bandwidth``, ``use_model``, ``max_gap_periods``).
 
     Returns a JSON-able mapping: sample count, recorded duration, replay time
-    and speed (× real time), max |replayed − live| per topic, and errors
-    against the recorded ground truth.
+    and speed (× real time), max abs(replayed − live) per topic, and the
+    runtime's errors against the recorded ground truth.
 
     Raises
     ------
     BagError
         Missing, truncated (without ``recover``) or empty bag.
     """
-    from .config import load_scenario_config
-    from .nodes.adapters import wiring
-    from .nodes.common import time_of
+    from msg_utils.batch_decode import decode_joint_states
 
+    from .config import load_scenario_config
+    from .drivers.bag_replay import joint_state_arrays
+    from .nodes.common import time_of
+    from .replay_decentralized import ROUTES, is_decentralized_bag, replay_decentralized
+    from .runtime.registry import get_runtime, runtime_for_joints
+
+    if scenario in ROUTES or (scenario is None and is_decentralized_bag(bag)):  # Chapter 3: per-subsystem topics
+        return replay_decentralized(bag, scenario=scenario, cfg=cfg, recover=recover)
     t_load = time.perf_counter()
     # /clock only tells lockstep from real time: an intact bag's metadata counts it, so it is not read
     rec = bags.read_raw(bag, [JOINT_STATES, GROUND_TRUTH, ESTIMATE, OBSERVER_STATE], recover=recover)
@@ -189,43 +131,35 @@ def replay_offline(
         n_clock = len(bags.recover_raw(bag, [CLOCK]).messages)
     if not any(m.topic == JOINT_STATES for m in rec.messages):
         raise BagError(f"bag {bag} holds no {JOINT_STATES}")
-    from msg_utils.batch_decode import decode_joint_states
-
-    first_names = decode_joint_states([next(m.data for m in rec.messages if m.topic == JOINT_STATES)]).names
-    name = scenario or _scenario_of(first_names)
+    if scenario:
+        rt = get_runtime(scenario)
+    else:
+        first = next(m.data for m in rec.messages if m.topic == JOINT_STATES)
+        rt = runtime_for_joints(decode_joint_states([first]).names)
+    name = rt.name
     cfg = cfg if cfg is not None else load_scenario_config(name)
-    w = wiring(name, cfg)
+    setup = rt.setup(cfg)
+    dt = setup.period
     lockstep = n_clock > 0
-    if name == "megatorque":  # import the arm's estimator and observer now: replay_s times the replay, not imports
-        from .controllers import mechanical  # noqa: F401
-        from .estimation import joint_velocity_observer  # noqa: F401
+    # build (and import) the estimator and observer now: replay_s times the replay, not imports or designs
+    if rt.has_observer:
+        setup.observer(observer_params or {})
+    if rt.has_estimator:
+        setup.estimator(method)
     load_s = time.perf_counter() - t_load
 
     # --- the replay proper: decode -> estimator / observer, as fast as possible
     t0 = time.perf_counter()
-    js = _joint_states(bag, rec.messages, w.joint_names)
-    if lockstep or not js.stamp.size:
-        times = [time_of(s, origin=None, dt=w.dt) for s in js.stamp.tolist()]
-    else:
-        origin = float(js.stamp[0])
-        times = [time_of(s, origin=origin, dt=w.dt) for s in js.stamp.tolist()]
-    E: np.ndarray | None
-    from .nodes.adapters import MAX_GAP_PERIODS, periods_between
-
-    gaps = max((periods_between(p, t, w.dt) for p, t in zip([None, *times[:-1]], times)), default=1)
-    zero = ~np.any(js.effort != 0.0, axis=1)
-    open_loop = bool(np.any(zero[1:] & zero[:-1]))  # the estimator node holds (5.93) there (ArmEstimator)
-    if name == "megatorque" and method == "adaptive" and gaps <= MAX_GAP_PERIODS and not open_loop:
-        E, O, labels = _replay_arm(cfg, w.dt, js, times, observer_params or {})
-    else:
-        E, O, labels = _replay_adapters(name, cfg, w.dt, w.joint_names, js, times, method=method,
-                                        observer_params=observer_params)
+    js = joint_state_arrays(bag, rec.messages, rt.joint_names)
+    origin = None if (lockstep or not js.stamp.size) else float(js.stamp[0])
+    times = [time_of(s, origin=origin, dt=dt) for s in js.stamp.tolist()]
+    E, O = _replay_ticks(setup, js, times, method=method, observer_params=observer_params or {})
     stamps = js.stamp.tolist()
     est_out: dict[float, np.ndarray] = dict(zip(stamps, E)) if E is not None else {}
-    obs_out: dict[float, np.ndarray] = dict(zip(stamps, O))
+    obs_out: dict[float, np.ndarray] = dict(zip(stamps, O)) if O is not None else {}
     replay_s = time.perf_counter() - t0
     n = len(stamps)
-    duration = float(stamps[-1] - stamps[0] + w.dt) if n else 0.0
+    duration = float(stamps[-1] - stamps[0] + dt) if n else 0.0
 
     out: dict[str, Any] = {
         "bag": str(bag),
@@ -241,9 +175,10 @@ def replay_offline(
         "topic_counts": {**({CLOCK: n_clock} if n_clock else {}), **bags.topic_counts(rec.messages)},
         "complete_replay_s": None,
     }
-    # --- comparisons
-    for key, topic, mine in (("estimate", ESTIMATE, est_out), ("observer", OBSERVER_STATE, obs_out)):
-        live = _arrays(rec.messages, topic)
+    # --- comparisons (recorded arrays matched to the runtime's layouts by label)
+    for key, topic, mine, layout in (("estimate", ESTIMATE, est_out, setup.estimate_layout),
+                                     ("observer", OBSERVER_STATE, obs_out, rt.observer_layout)):
+        live = _by_name(_arrays(rec.messages, topic), layout)
         if live is None or not mine:
             continue
         common = [s for s in mine if s in live.by_stamp]
@@ -256,46 +191,30 @@ def replay_offline(
             "identical": bool(common) and bool(diff.size) and float(diff.max()) == 0.0,
         }
     truth = _arrays(rec.messages, GROUND_TRUTH)
-    if truth is not None:
-        out["vs_truth"] = _truth_errors(name, truth, est_out, obs_out, js, labels)
+    if truth is not None and rt.replay_errors is not None:
+        out["vs_truth"] = rt.replay_errors(_replay_logs(setup, js, truth, est_out, obs_out, method))
     total = time.perf_counter() - t_load
     out["complete_replay_s"] = total
     out["speed_x_realtime_including_io"] = duration / total if total > 0 else None
     return out
 
 
-def _truth_errors(
-    name: str, truth: Recorded, est: dict[float, np.ndarray], obs: dict[float, np.ndarray], js: JointStates,
-    est_labels: tuple[str, ...],
-) -> dict[str, Any]:
-    lab = {k: i for i, k in enumerate(truth.labels)}
+def _replay_logs(setup: RuntimeSetup, js: JointStateArrays, truth: Recorded, est: dict[float, np.ndarray],
+                 obs: dict[float, np.ndarray], method: str) -> RunLogs:
+    """The replayed samples that have recorded ground truth, as :class:`RunLogs` (``commanded``: the
+    effort the joint states report; ``tick``: periods since the first such sample)."""
     keep = [i for i, s in enumerate(js.stamp.tolist()) if s in truth.by_stamp]
-    stamps = [float(js.stamp[i]) for i in keep]
-    T = np.array([truth.by_stamp[s] for s in stamps])
-    out: dict[str, Any] = {}
-    if not stamps:
-        return out
-    t = np.array(stamps) - stamps[0]
-    after = t >= 2.0 - 1e-9
-    if name == "megatorque" and est:
-        E = np.array([est[s] for s in stamps])
-        elab = {k: i for i, k in enumerate(est_labels)}
-        if np.any(after):
-            out["I_hat_rms_error"] = float(np.sqrt(np.mean((E[after, elab["I_hat"]] - T[after, lab["I"]]) ** 2)))
-            out["d_hat_rms_error"] = float(np.sqrt(np.mean((E[after, elab["d_hat"]] - T[after, lab["d"]]) ** 2)))
-    if name == "megatorque" and obs:
-        O = np.array([obs[s] for s in stamps])
-        skip = t >= 0.1
-        qd = T[:, [lab["qd[0]"], lab["qd[1]"]]]
-        drive = js.velocity[keep]
-        out["velocity_rms_error_observer"] = np.sqrt(np.mean((O[skip, 2:4] - qd[skip]) ** 2, axis=0)).tolist()
-        out["velocity_rms_error_drive"] = np.sqrt(np.mean((drive[skip] - qd[skip]) ** 2, axis=0)).tolist()
-    if name == "flexible-link" and obs:
-        O = np.array([obs[s] for s in stamps])
-        X = T[:, : O.shape[1]]
-        out["x_hat_error_final"] = float(np.linalg.norm(O[-1] - X[-1]))
-        out["x_hat_error_initial"] = float(np.linalg.norm(O[0] - X[0]))
-    return out
+    stamps = js.stamp[keep]
+    rt = setup.runtime
+    dt = setup.period
+    tick = np.rint((stamps - stamps[0]) / dt).astype(np.int64) if keep else np.zeros(0, dtype=np.int64)
+    T = np.array([truth.by_stamp[float(s)] for s in stamps]) if keep else np.zeros((0, len(truth.labels)))
+    return RunLogs(
+        dt=dt, law="", tick=tick, stamp=stamps, position=js.position[keep], velocity=js.velocity[keep],
+        commanded=js.effort[keep], truth=T, truth_labels=truth.labels, observer=obs,
+        observer_layout=rt.observer_layout, estimates=est,
+        estimate_layout=setup.estimate_layout,
+    )
 
 
 # ---------------------------------------------------------------------------- publish
@@ -311,16 +230,29 @@ def _player_qos(topic: str) -> Any:
 
 def publish_bag(
     bag: Path | str, *, rate: float = 1.0, recover: bool = False, domain_id: int | None = None,
-    wait_subscribers: int = 0, match_timeout_s: float = 10.0,
+    wait_subscribers: int = 0, match_timeout_s: float = 10.0, ack_window: int = 0, ack_timeout_s: float = 10.0,
 ) -> dict[str, Any]:
     """Play every recorded message onto its topic at ``rate`` × the recorded pace, with ``/clock``.
 
     ``/clock`` is published from the recorded timestamps each time they
     advance (the recorded ``/clock``, if any, is replaced by it). With
     ``wait_subscribers`` it first waits (at most ``match_timeout_s``) until every
-    topic has that many subscribers. Returns the achieved message rate next to
-    the bag's.
+    topic has that many subscribers. Every topic whose message type is importable
+    is played (also topics of bags this project did not write).
+
+    Flow control: the writers are reliable and keep all; after ``ack_window``
+    messages on a topic the player blocks until the matched reliable subscribers
+    acknowledged them (``Publisher.wait_for_all_acked``, at most ``ack_timeout_s``
+    each), so it is never more than ``ack_window`` messages per topic ahead of its
+    slowest reliable subscriber, whatever the load (a subscriber that keeps all,
+    or keeps at least ``ack_window``, then receives every message in order).
+    ``ack_window`` 0 (the default here; the command line uses 100) disables the
+    blocking: the keep-all writers alone then make publish() wait only when Fast DDS's
+    history limit is reached. The acknowledgements take a heartbeat period
+    (:mod:`lipschitz_ctl.bag_player_dds` shortens it for a fresh process). Returns the achieved message rate next
+    to the bag's, the acknowledgement waits and the topics that never matched.
     """
+    from rclpy.duration import Duration
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -330,29 +262,43 @@ def publish_bag(
 
     if not rate > 0:
         raise ConfigError(f"--rate must be > 0, got {rate}")
+    if not (isinstance(ack_window, int) and ack_window >= 0):
+        raise ConfigError(f"--ack-window must be an integer >= 0, got {ack_window!r}")
     rec = bags.read_raw(bag, None, recover=recover)
-    msgs = [m for m in rec.messages if m.topic != CLOCK and m.topic in TOPIC_TYPES]
+    classes: dict[str, Any] = {}
+    skipped: dict[str, str] = {}
+    for m in rec.messages:
+        if m.topic == CLOCK or m.topic in classes or m.topic in skipped:
+            continue
+        try:
+            classes[m.topic] = message_class(TOPIC_TYPES.get(m.topic, m.msgtype))
+        except (ImportError, AttributeError, ValueError):
+            skipped[m.topic] = m.msgtype
+    msgs = [m for m in rec.messages if m.topic in classes]
     if not msgs:
-        raise BagError(f"bag {bag} has no messages to publish")
+        raise BagError(f"bag {bag} has no messages to publish (types not importable: {skipped})")
+    ack_timeout = Duration(nanoseconds=int(ack_timeout_s * 1e9))
     with ros_context(domain_id) as ctx:
         node = Node("bag_player", context=ctx)
         try:
-            # Reliable + keep-all: a subscriber that falls behind makes publish() wait (flow control)
-            # instead of the writer's keep-last history overwriting what it has not acknowledged yet
-            # (with keep-last 20, a loaded machine lost 32 of 500 joint states to a reliable subscriber).
-            pubs = {t: node.create_publisher(message_class(TOPIC_TYPES[t]), t, _player_qos(t))
-                    for t in {m.topic for m in msgs}}
+            # Reliable + keep-all writers, and at most ack_window unacknowledged messages per topic: a slow
+            # or starved subscriber makes the player wait instead of losing messages (with keep-last 20 and
+            # no window, a loaded machine lost 32 of 500 joint states to a reliable subscriber).
+            pubs = {t: node.create_publisher(classes[t], t, _player_qos(t)) for t in classes}
             clock = node.create_publisher(ClockMsg, CLOCK, _player_qos(CLOCK))
             deadline = time.monotonic() + match_timeout_s
             while wait_subscribers and time.monotonic() < deadline and any(
                 p.get_subscription_count() < wait_subscribers for p in (*pubs.values(), clock)
             ):
                 time.sleep(0.01)
+            unmatched = sorted(t for t, p in pubs.items() if p.get_subscription_count() < wait_subscribers)
             t_bag0 = msgs[0].timestamp_ns
             wall0 = time.perf_counter()
             last_clock = -1
             cmsg = ClockMsg()
             lag_max = 0.0
+            in_flight = dict.fromkeys(pubs, 0)
+            ack_waits = ack_timeouts = 0
             for m in msgs:
                 target = wall0 + (m.timestamp_ns - t_bag0) * 1e-9 / rate
                 now = time.perf_counter()
@@ -365,33 +311,49 @@ def publish_bag(
                     clock.publish(cmsg)
                     last_clock = m.timestamp_ns
                 pubs[m.topic].publish(m.data)
+                in_flight[m.topic] += 1
+                if ack_window and in_flight[m.topic] >= ack_window:
+                    ack_waits += 1
+                    ack_timeouts += int(not pubs[m.topic].wait_for_all_acked(ack_timeout))
+                    in_flight[m.topic] = 0
             wall = time.perf_counter() - wall0
-            from rclpy.duration import Duration
-
             for pub in (*pubs.values(), clock):  # reliable: let subscribers receive the tail
-                pub.wait_for_all_acked(Duration(seconds=5))
+                ack_timeouts += int(not pub.wait_for_all_acked(ack_timeout))
         finally:
             node.destroy_node()
     span = (msgs[-1].timestamp_ns - t_bag0) * 1e-9
     return {
         "bag": str(bag),
         "messages": len(msgs),
+        "topics": sorted(classes),
+        "skipped_topics": skipped,
+        "unmatched_topics": unmatched,
         "bag_span_s": span,
         "bag_message_rate_hz": len(msgs) / span if span > 0 else None,
         "wall_s": wall,
         "published_rate_hz": len(msgs) / wall if wall > 0 else None,
         "rate_factor": rate,
         "max_lag_ms": lag_max * 1e3,
+        "ack_window": ack_window,
+        "ack_waits": ack_waits,
+        "ack_timeouts": ack_timeouts,
     }
 
 
 # -------------------------------------------------------------------------------- CLI
 def cmd_replay(args: argparse.Namespace) -> int:
+    from . import replay_mapped
     from .config import load_scenario_config
     from .scenarios.base import dumps
 
     if args.publish:
-        result = publish_bag(args.bag, rate=args.rate, recover=args.recover, wait_subscribers=args.wait_subscribers)
+        from .bag_player_dds import use_fast_heartbeat
+
+        use_fast_heartbeat()  # before this process's first participant: acknowledgements in ms, not 3 s
+        result = publish_bag(args.bag, rate=args.rate, recover=args.recover, wait_subscribers=args.wait_subscribers,
+                             ack_window=args.ack_window)
+    elif replay_mapped.wanted(args):  # a foreign bag (joint / topic mapping) or --out
+        result = replay_mapped.run_from_args(args)
     else:
         cfg = None
         if args.config is not None or args.scenario:
@@ -422,7 +384,9 @@ def add_command(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n  lipschitz-ctl replay bags/megatorque-lockstep-... --json\n"
         "  lipschitz-ctl replay bags/run --publish --rate 1\n"
-        "  lipschitz-ctl replay bags/cut-bag --recover",
+        "  lipschitz-ctl replay bags/cut-bag --recover\n"
+        "  lipschitz-ctl replay my_arm_bag --method gradient --joints base_joint,elbow_joint \\\n"
+        "      --commands-topic /effort_controller/commands --out out/my_arm",
     )
     p.add_argument("bag", type=Path, help="bag directory (metadata.yaml + .mcap) or the .mcap file")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -430,9 +394,16 @@ def add_command(subparsers: Any) -> None:
     p.add_argument("--rate", type=float, default=1.0, help="--publish: pace factor (1 = as recorded)")
     p.add_argument("--wait-subscribers", type=int, default=0,
                    help="--publish: wait until every topic has this many subscribers")
+    p.add_argument("--ack-window", type=int, default=100,
+                   help="--publish: wait for the reliable subscribers' acknowledgement after this many messages "
+                   "per topic (0 = never)")
     p.add_argument("--recover", action="store_true", help="use the complete chunks of a truncated bag")
     p.add_argument("--scenario", default=None, help="scenario (default: from the recorded joint names)")
     p.add_argument("--config", type=Path, default=None, help="scenario YAML (with --scenario)")
-    p.add_argument("--method", choices=["adaptive", "ls", "gradient"], default="adaptive",
-                   help="the estimator node's method the bag was recorded with (default adaptive)")
+    p.add_argument("--method", choices=["adaptive", "ls", "gradient"], default="",
+                   help="the estimator node's method the bag was recorded with (default: the scenario's "
+                        "first, adaptive)")
+    from .replay_mapped import add_arguments
+
+    add_arguments(p)
     p.set_defaults(func=cmd_replay)

@@ -92,9 +92,13 @@ def _run_section(scenario: Scenario, out: Path, *, ros: bool, ros_seconds: float
                 res = scenario.simulate(cfg, sub)
                 write_metrics(res, sub)
                 sec.runs.append((f"offline {label}".strip(), res, sub))
-        if ros and scenario.run is not None:
+        from .runtime.registry import runtime_names
+
+        if ros and scenario.name in runtime_names():
+            from .harness import run_scenario
+
             sub = out / scenario.name / "ros-lockstep"
-            res = scenario.run(base_cfg, sub, mode="lockstep", seconds=ros_seconds, bag_dir=out / "bags")
+            res = run_scenario(scenario.name, base_cfg, sub, mode="lockstep", seconds=ros_seconds, bag_dir=out / "bags")
             write_metrics(res, sub)
             sec.runs.append(("ROS 2 nodes, lockstep", res, sub))
     except LipschitzCtlError as exc:

@@ -533,6 +533,17 @@ def _deserialize(data: bytes, kind: str) -> object:
         raise MalformedMessageError(f"{kind} of {len(data)} bytes cannot be deserialized: {exc}") from exc
 
 
+def deserialize_joint_state(data: bytes) -> object:
+    """The ``sensor_msgs/JointState`` message object of CDR bytes (a ``raw=True`` subscription's).
+
+    Raises
+    ------
+    MalformedMessageError
+        If rclpy cannot deserialize ``data`` as a JointState.
+    """
+    return _deserialize(data, "JointState")
+
+
 def flatten_record(record: object) -> tuple[list[str], list[float]]:
     """Flatten a dataclass / NamedTuple / mapping of floats and 1-D arrays into labels and values.
 

@@ -19,7 +19,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from lipschitz_ctl.nodes.adapters import ARM_ESTIMATE_LABELS
+from lipschitz_ctl.pipelines.megatorque import ARM_ESTIMATE
 from msg_utils import conversions as cv
 from msg_utils.errors import MalformedMessageError
 
@@ -136,7 +136,7 @@ def test_joint_state_builders_equal_the_checked_message_byte_for_byte(rng, names
                                   frame_id=frame_id) == ours
 
 
-ARRAY_CASES = [("tau1", "tau2"), ARM_ESTIMATE_LABELS, ("q_hat[0]", "q_hat[1]", "qd_hat[0]", "qd_hat[1]"), ("x",),
+ARRAY_CASES = [("tau1", "tau2"), ARM_ESTIMATE.labels, ("q_hat[0]", "q_hat[1]", "qd_hat[0]", "qd_hat[1]"), ("x",),
                tuple(f"q{i}" for i in range(7))]
 
 
@@ -252,3 +252,55 @@ def test_truncated_cdr_is_a_malformed_message(cut):
     arr = cv.array_cdr(["a", "b"], [1.0, 2.0], 0.0)
     with pytest.raises(MalformedMessageError):
         cv.read_array_cdr(arr[: min(cut, len(arr) - 1)], ["a", "b"])
+
+
+def _labelled(labels, data, offset=0) -> Float64MultiArray:
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=",".join(labels), size=len(labels), stride=len(labels))]
+    msg.layout.data_offset = offset
+    msg.data = [float(v) for v in data]
+    return msg
+
+
+def test_layout_encode_cdr_is_layout_encode_on_the_wire(rng):
+    """The nodes publish Layout.encode_cdr (issue 13 over issue 11's codec): the same message as Layout.encode."""
+    values = rng.normal(size=len(ARM_ESTIMATE))
+    ours = ARM_ESTIMATE.encode_cdr(values, 12.25)
+    ref = serialize_message(ARM_ESTIMATE.encode(values, 12.25))
+    assert same_but_padding(ours, ref, array_padding(ref))
+    back = deserialize_message(ours, Float64MultiArray)
+    assert back.layout.dim[0].label == ",".join((*ARM_ESTIMATE.labels, "stamp"))
+    assert list(back.data) == [*values.tolist(), 12.25]
+    got, stamp = ARM_ESTIMATE.decode_cdr(ours)
+    assert got.tolist() == values.tolist() and stamp == 12.25
+
+
+def test_layout_decode_cdr_reads_by_name_and_refuses_as_decode(rng):
+    """Other label orders, missing/unknown labels and NaN: decode_cdr returns or raises exactly what decode does."""
+    from msg_utils.codec import Layout
+
+    lay = Layout("test array", ("a", "b", "c"))
+    cases = [
+        _labelled(("c", "a", "b", "stamp"), [3.0, 1.0, 2.0, 0.5]),  # other order: by name
+        _labelled(("stamp", "b", "a", "c"), [0.5, 2.0, 1.0, 3.0]),  # stamp not last
+        _labelled(("a", "b", "stamp"), [1.0, 2.0, 0.5]),  # missing c
+        _labelled(("a", "b", "c", "d", "stamp"), [1.0, 2.0, 3.0, 4.0, 0.5]),  # unknown d
+        _labelled(("a", "b", "c", "stamp"), [1.0, float("nan"), 3.0, 0.5]),  # NaN
+        _labelled(("a", "b", "c", "stamp"), [1.0, 2.0, 3.0, 0.5], offset=1),  # data_offset
+    ]
+    outcomes = []
+    for msg in cases:
+        try:
+            want: object = lay.decode(msg)
+        except MalformedMessageError as exc:
+            with pytest.raises(MalformedMessageError) as got_exc:
+                lay.decode_cdr(serialize_message(msg))
+            assert str(got_exc.value) == str(exc)
+            outcomes.append("raised")
+            continue
+        values, stamp = lay.decode_cdr(serialize_message(msg))
+        assert values.tolist() == want[0].tolist() == [1.0, 2.0, 3.0] and stamp == want[1] == 0.5  # type: ignore[index]
+        outcomes.append("read")
+    assert outcomes == ["read", "read", "raised", "raised", "raised", "raised"]
+    with pytest.raises(MalformedMessageError, match="cannot be deserialized"):
+        lay.decode_cdr(b"\x00\x01\x00\x00\x05")

@@ -2,9 +2,10 @@
 
 ``Loop`` builds plant, observer, (estimator,) controller and recorder with
 their parameter files (``config/ros.yaml`` + ``config/<scenario>_nodes.yaml``)
-and the run's overrides, waits until every publisher sees all its
-subscribers, runs N seconds in lockstep or real time, drains the recorder
-and tears everything down (also when something fails).
+and the run's overrides, configures the (lifecycle) plant, waits until
+every publisher sees all its subscribers, activates the plant and runs N
+seconds in lockstep or real time, drains the recorder, deactivates and cleans
+the plant up and tears everything down (also when something fails).
 """
 
 from __future__ import annotations
@@ -19,12 +20,12 @@ from typing import Any
 from msg_utils.qos import RECORDER_DEPTH
 
 from ..errors import LipschitzCtlError
-from ..nodes.adapters import wiring
 from ..nodes.controller import ControllerNode
 from ..nodes.estimator import EstimatorNode
 from ..nodes.observer import ObserverNode
 from ..nodes.plant import PlantNode
 from ..nodes.recorder import RecorderNode, default_bag_name
+from ..runtime.registry import get_runtime
 from .params import as_overrides, node_parameters
 from .ros_env import ros_context
 
@@ -69,8 +70,12 @@ class Loop:
         self.scenario = scenario
         self.cfg = cfg
         self.opts = opts
+        self.runtime = get_runtime(scenario)
+        self.setup = self.runtime.setup(cfg)  # one design for every node of the run
         self.law = str(node_parameters(scenario, "controller", opts.node_overrides.get("controller")).get("law", ""))
-        self.wiring = wiring(scenario, cfg, law=self.law)
+        self.law_name = self.runtime.law_name(self.law)
+        self.controller_inputs = self.runtime.controller_inputs(self.law)
+        self.dt = self.setup.period
         self.nodes: dict[str, Any] = {}
         self._ctx_cm: Any = None
         self.context: Any = None
@@ -82,7 +87,7 @@ class Loop:
     # ------------------------------------------------------------------ build / teardown
     def log_capacity(self) -> int:
         """Rows the in-process logs keep: the whole run, or its last ``log_window_s``."""
-        return int(min(self.opts.seconds, self.opts.log_window_s) / self.wiring.dt) + 2
+        return int(min(self.opts.seconds, self.opts.log_window_s) / self.dt) + 2
 
     def _params(self, node: str, extra: Mapping[str, Any]) -> list[Any]:
         base = dict(extra)
@@ -102,17 +107,19 @@ class Loop:
                 # what it has not acknowledged (measured: 3.3 % of every per-tick topic lost in a 30-s run
                 # at load 8 with depth 20). The recorder's own depth as slack (bag metadata unchanged).
                 common["qos_depth"] = RECORDER_DEPTH
-            kw = {"context": self.context, "cfg": self.cfg}
+            kw = {"context": self.context, "setup": self.setup}
             cap = self.log_capacity()
             self.nodes["plant"] = PlantNode(
                 **kw, log_capacity=cap, parameter_overrides=self._params(
                     "plant", {**common, "duration_s": float(self.opts.seconds), "autostart": False}
                 )
             )
-            self.nodes["observer"] = ObserverNode(
-                **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("observer", common)
-            )
-            if self.wiring.has_estimator:
+            self._transition("configure")
+            if self.runtime.has_observer:
+                self.nodes["observer"] = ObserverNode(
+                    **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("observer", common)
+                )
+            if self.runtime.has_estimator:
                 self.nodes["estimator"] = EstimatorNode(
                     **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("estimator", common)
                 )
@@ -141,12 +148,36 @@ class Loop:
             raise
         return self
 
+    def _transition(self, name: str) -> None:
+        """Drive the plant's lifecycle transition ``name`` (configure, activate, deactivate, cleanup)."""
+        plant = self.nodes["plant"]
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        ret = getattr(plant, f"trigger_{name}")()
+        if ret != TransitionCallbackReturn.SUCCESS:
+            raise HarnessError(f"the plant's {name} transition failed ({ret.to_label()}); "
+                               f"lifecycle state {plant.lifecycle_state}")
+
+    def _wind_down(self) -> None:
+        """Deactivate (zero torque) and clean the plant up, whatever state it reached."""
+        plant = self.nodes.get("plant")
+        if plant is None:
+            return
+        for name, state in (("deactivate", "active"), ("cleanup", "inactive")):
+            if plant.lifecycle_state == state:
+                self._transition(name)
+
     def __exit__(
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
         rec = self.nodes.get("recorder")
         if rec is not None:
             rec.close()
+        wind_down_error: HarnessError | None = None
+        try:
+            self._wind_down()
+        except HarnessError as err:  # raised after the teardown below (unless something failed before)
+            wind_down_error = err
         if self.executor is not None:
             for node in list(self.nodes.values()):
                 try:
@@ -161,6 +192,8 @@ class Loop:
         if self._ctx_cm is not None:
             self._ctx_cm.__exit__(exc_type, exc, tb)
             self._ctx_cm = None
+        if wind_down_error is not None and exc_type is None:
+            raise wind_down_error
 
     # --------------------------------------------------------------------------- running
     def spin_for(self, seconds: float) -> None:
@@ -181,21 +214,23 @@ class Loop:
         """(label, publisher, number of subscribers it must see) for every link of the topology."""
         rec = 1 if "recorder" in self.nodes else 0
         n = self.nodes
-        state_subs = 1 + (1 if "estimator" in n else 0) + 1 + rec  # observer, estimator, controller, recorder
+        # observer, estimator, controller, recorder
+        state_subs = (1 if "observer" in n else 0) + (1 if "estimator" in n else 0) + 1 + rec
         links = [
             ("plant /joint_states", n["plant"].pub_state, state_subs),
             ("plant /plant/origin", n["plant"].pub_origin, state_subs),
             ("plant /plant/ground_truth", n["plant"].pub_truth, rec),
             ("controller /joint_commands", n["controller"].pub, 1 + rec),
-            ("observer /observer/state", n["observer"].pub,
-             rec + (1 if "observer" in self.wiring.controller_inputs else 0)),
         ]
+        if "observer" in n:
+            links.append(("observer /observer/state", n["observer"].pub,
+                          rec + (1 if "observer" in self.controller_inputs else 0)))
         if n["plant"].pub_clock is not None:
             # every node with use_sim_time subscribes /clock through its TimeSource, the recorder records it too
             links.append(("plant /clock", n["plant"].pub_clock, len(n) - 1 + rec))
         if "estimator" in n:
             links.append(("estimator /estimator/estimate", n["estimator"].pub,
-                          rec + (1 if "estimate" in self.wiring.controller_inputs else 0)))
+                          rec + (1 if "estimate" in self.controller_inputs else 0)))
         for name, node in n.items():
             if hasattr(node, "health"):
                 links.append((f"{name} /diagnostics", node.health.pub, rec))
@@ -255,7 +290,7 @@ class Loop:
 
     def _run_started(self, plant: Any) -> None:
         t0 = time.monotonic()
-        plant.start()
+        self._transition("activate")  # autostart false: the run starts at activation
         limit = self.opts.wall_timeout_s
         if limit is None:
             limit = 60.0 + (self.opts.seconds * (40.0 if self.opts.mode == "lockstep" else 3.0))
@@ -286,7 +321,6 @@ class Loop:
         out = {
             "/joint_states": plant.ticks,
             "/joint_commands": n["controller"].published,
-            "/observer/state": n["observer"].published,
             "/plant/ground_truth": plant.ticks if plant.truth_labels else 0,
             "/plant/origin": 1 if plant.origin_stamp is not None else 0,
             "/diagnostics": sum(node.health.published for node in n.values() if hasattr(node, "health"))
@@ -294,6 +328,8 @@ class Loop:
         }
         if plant.pub_clock is not None:
             out["/clock"] = plant.ticks
+        if "observer" in n:
+            out["/observer/state"] = n["observer"].published
         if "estimator" in n:
             out["/estimator/estimate"] = n["estimator"].published
         return out

@@ -3,8 +3,8 @@
 Used by the fault-injection suite (``test/faults``) and the soak benchmark
 (``benchmarks/soak.py``). The one launcher (no ``ros2 launch`` on these machines): every
 node is the colcon-installed executable (``install/lipschitz_ctl/lib/lipschitz_ctl/<node>``,
-what ``ros2 run`` runs) with ``--params-file config/ros.yaml --params-file
-config/<scenario>_nodes.yaml`` and node-qualified ``-p node:key:=value`` overrides, on its
+what ``ros2 run`` runs) with ``--params-file config/ros.yaml --params-file`` the scenario
+runtime's node file (``config/megatorque_nodes.yaml``, ...) and node-qualified ``-p node:key:=value`` overrides, on its
 own DDS domain with localhost discovery.
 
 API
@@ -75,6 +75,8 @@ INSTALL = install_prefix()
 EXE_DIR = INSTALL / "lib" / "lipschitz_ctl"
 SHARE_CONFIG = INSTALL / "share" / "lipschitz_ctl" / "config"
 NODES = ("plant", "observer", "estimator", "controller", "recorder")
+#: Executables that are not part of the suite's graph but can be started by :meth:`Graph.start`.
+OTHER_EXECUTABLES = ("ros2_control_contract",)
 
 
 #: Niceness of real-time node processes: a control loop is given CPU before the machine's other work,
@@ -258,7 +260,7 @@ class Graph:
     mode
         ``realtime`` or ``lockstep`` (lockstep also sets ``use_sim_time``).
     scenario
-        Picks ``config/<scenario>_nodes.yaml``.
+        Picks its runtime's node-parameter file (``ScenarioRuntime.node_params_file``).
     env
         Extra environment variables of every process.
     nice
@@ -282,23 +284,26 @@ class Graph:
         self.domain_id = domain_id
         self.mode = mode
         self.env = node_env(domain_id, env)
-        self.params_files = [SHARE_CONFIG / "ros.yaml", SHARE_CONFIG / f"{scenario}_nodes.yaml"]
+        from ..runtime.registry import get_runtime
+
+        self.params_files = [SHARE_CONFIG / "ros.yaml", SHARE_CONFIG / get_runtime(scenario).node_params_file]
         self.procs: dict[str, NodeProcess] = {}
         self._probes: list[Probe] = []
         self.nice = (REALTIME_NICE if mode == "realtime" else None) if nice is None else nice
 
     def start(
         self, node: str, *, name: str | None = None, env: Mapping[str, str] | None = None,
-        prefix: Sequence[str] = (), **params: Any
+        prefix: Sequence[str] = (), ros_args: Sequence[str] = (), **params: Any
     ) -> NodeProcess:
         """Start executable ``node`` with ``params`` as ``-p <node>:<key>:=<value>``.
 
         ``name`` keys the process in :attr:`procs` and names its log (default: ``node``;
         a restarted node needs a new one); ``env`` adds to the graph's environment; ``prefix``
-        is put before the command (e.g. ``["ip", "netns", "exec", "host_a"]``).
+        is put before the command (e.g. ``["ip", "netns", "exec", "host_a"]``); ``ros_args`` are
+        appended after the parameters (e.g. ``["-r", "/joint_commands:=/effort_controller/commands"]``).
         """
-        if node not in NODES:
-            raise ValueError(f"unknown node executable {node!r}; known {NODES}")
+        if node not in (*NODES, *OTHER_EXECUTABLES):
+            raise ValueError(f"unknown node executable {node!r}; known {(*NODES, *OTHER_EXECUTABLES)}")
         key = name or node
         if key in self.procs and self.procs[key].alive:
             raise ValueError(f"{key} is running already")
@@ -312,6 +317,7 @@ class Graph:
             cmd += ["--params-file", str(f)]
         for k, v in sets.items():
             cmd += ["-p", f"{node}:{k}:={ros_value(v)}"]
+        cmd += list(ros_args)
         proc = NodeProcess(key, cmd, {**self.env, **(env or {})}, self.workdir / f"{key}.log")
         self.procs[key] = proc
         return proc

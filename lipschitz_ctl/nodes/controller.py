@@ -21,13 +21,14 @@ from typing import Any
 
 import numpy as np
 
-from msg_utils.conversions import JointSample, array_cdr, read_array_cdr
+from msg_utils.codec import Layout
+from msg_utils.conversions import JointSample
 from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import ESTIMATE, JOINT_COMMANDS, OBSERVER_STATE
 
 from ..errors import ConfigError, ValidationError
-from .adapters import ARM_ESTIMATE_LABELS, ControlInputs, controller_law, make_control_law, make_observer, wiring
-from .common import ParamSpec, in_range, limit_list
+from ..runtime.ticks import ControlInputs
+from .common import ParamSpec, in_range, limit_list, one_of, string_list
 from .sample_consumer import SampleConsumer
 
 CONTROLLER_PARAMS = (
@@ -37,6 +38,11 @@ CONTROLLER_PARAMS = (
               in_range(1, 10_000, integer=True)),
     ParamSpec("effort_limits", [], "saturate published efforts at these [N m] ([] = the scenario's drive limits)",
               limit_list, read_only=True, dynamic_typing=True),
+    ParamSpec("command_format", "labelled", "labelled: the suite's Float64MultiArray (labels + stamp); "
+              "ros2_control: forward_command_controller's (data only, in command_joints order)",
+              one_of("labelled", "ros2_control"), read_only=True),
+    ParamSpec("command_joints", [], "ros2_control: the controller's joint order (names as in joint_names; "
+              "[] = joint_names)", string_list, read_only=True, dynamic_typing=True),
 )
 
 
@@ -47,36 +53,72 @@ class ControllerNode(SampleConsumer):
         from std_msgs.msg import Float64MultiArray
 
         super().__init__(node_name, cfg=cfg, extra_params=CONTROLLER_PARAMS, **kwargs)
-        self.law_name = controller_law(self.scenario, self.p["law"])
-        self.wiring = wiring(self.scenario, self.cfg, law=self.law_name)
-        self.law = make_control_law(self.scenario, self.cfg, self.law_name)
-        limits = [float(v) for v in self.p["effort_limits"]] or list(self.wiring.effort_limits)
+        try:
+            self.law_name = self.runtime.law_name(str(self.p["law"]))
+        except ConfigError as exc:
+            raise ConfigError(f"node {self.get_name()}: parameter law: {exc}") from None
+        self.law = self.setup.law(self.law_name)
+        limits = [float(v) for v in self.p["effort_limits"]] or list(self.setup.effort_limits)
         if len(limits) != len(self.names):
             raise ConfigError(f"node {self.get_name()}: parameter effort_limits has {len(limits)} entries, "
                               f"the scenario has {len(self.names)} joints {list(self.names)}")
         self.limits = limits
-        self.inputs = self.wiring.controller_inputs
+        self.command_order = self._command_order()
+        self.inputs = self.runtime.controller_inputs(self.law_name)
         self.pending: dict[float, dict[str, Any]] = {}
+        self.command_layout = Layout("joint command", self.names)
         self.pub = self.create_publisher(Float64MultiArray, JOINT_COMMANDS, self.qos(JOINT_COMMANDS))
         self.published = 0
         self.saturated = 0
         self.incomplete = 0
         self._gates = {"estimate": self.input_gate(ESTIMATE), "observer": self.input_gate(OBSERVER_STATE)}
-        self._labels: dict[str, tuple[str, ...]] = {}
+        self._layouts: dict[str, Layout] = {}
         if "estimate" in self.inputs:
-            self._labels["estimate"] = ARM_ESTIMATE_LABELS
+            layout = self.setup.estimate_layout
+            if layout is None:
+                raise ConfigError(f"scenario {self.scenario!r}: law {self.law_name!r} needs an estimate the "
+                                  "runtime does not declare")
+            self._layouts["estimate"] = layout
             self.sub_est = self.create_subscription(
                 Float64MultiArray, ESTIMATE, lambda m: self._on_array("estimate", m), self.qos(ESTIMATE), raw=True
             )
         if "observer" in self.inputs:
-            self._labels["observer"] = make_observer(self.scenario, self.cfg).labels
+            assert self.runtime.observer_layout is not None  # ScenarioRuntime checks a law's inputs exist
+            self._layouts["observer"] = self.runtime.observer_layout
             self.sub_obs = self.create_subscription(
                 Float64MultiArray, OBSERVER_STATE, lambda m: self._on_array("observer", m), self.qos(OBSERVER_STATE),
                 raw=True,
             )
 
+    def _command_order(self) -> list[int] | None:
+        """ros2_control: scenario joint index of each command element (None: labelled commands)."""
+        if self.p["command_format"] != "ros2_control":
+            return None
+        joints = tuple(self.p["command_joints"]) or self.state_names
+        if sorted(joints) != sorted(self.state_names):
+            raise ConfigError(f"node {self.get_name()}: parameter command_joints {list(joints)} must order exactly "
+                              f"the joints {list(self.state_names)} (joint_names)")
+        return [self.state_names.index(j) for j in joints]
+
+    def command_message(self, effort: list[float], stamp: float) -> Any:
+        """The command as published: labelled + stamp, or ros2_control's bare data in the controller's order."""
+        if self.command_order is None:
+            return self.command_layout.encode(effort, stamp)
+        from std_msgs.msg import Float64MultiArray
+
+        msg = Float64MultiArray()
+        msg.data = [effort[i] for i in self.command_order]
+        return msg
+
+    def command_wire(self, effort: list[float], stamp: float) -> Any:
+        """What :meth:`command_message` publishes, labelled commands as their CDR bytes
+        (:meth:`Layout.encode_cdr`: the same labels, dims, data and stamp element)."""
+        if self.command_order is None:
+            return self.command_layout.encode_cdr(effort, stamp)
+        return self.command_message(effort, stamp)
+
     def on_new_epoch(self) -> None:
-        self.law = make_control_law(self.scenario, self.cfg, self.law_name)
+        self.law = self.setup.law(self.law_name)
         self.pending.clear()
         for gate in self._gates.values():
             gate.reset()
@@ -87,7 +129,7 @@ class ControllerNode(SampleConsumer):
 
     def _on_array(self, key: str, data: Any) -> None:  # CDR bytes (raw subscription)
         try:
-            values, stamp = read_array_cdr(data, self._labels[key])
+            values, stamp = self._layouts[key].decode_cdr(data)  # by name (msg_utils.codec)
         except MalformedMessageError as exc:
             self.drops.drop(f"malformed_{key}", str(exc))
             return
@@ -134,18 +176,17 @@ class ControllerNode(SampleConsumer):
             self.drops.drop("no_origin", f"inputs stamped {stamp:.6f} before the experiment's origin")
             return
         inputs = ControlInputs(
-            t=t, dt=self.dt, joint_states=entry.get("joint_states"), estimate=entry.get("estimate"),
-            observer=entry.get("observer"),
+            joint_states=entry.get("joint_states"), estimate=entry.get("estimate"), observer=entry.get("observer"),
         )
         try:
-            effort = self.law.compute(inputs)
+            effort = self.law.update(t, self.dt, inputs)
         except ValidationError as exc:
             self.drops.drop("rejected_by_law", str(exc))
             return
         if not all(math.isfinite(v) for v in effort.tolist()):
             self.drops.drop("non_finite_output", f"control law returned {effort.tolist()}")
             return
-        self.pub.publish(array_cdr(self.names, self.saturate(effort), stamp))
+        self.pub.publish(self.command_wire(self.saturate(effort), stamp))
         self.published += 1
         self.step_time_max = max(self.step_time_max, time.perf_counter() - t_start)
 

@@ -88,8 +88,7 @@ def _run(
     from rclpy.signals import SignalHandlerOptions
 
     from ..errors import LipschitzCtlError
-    from ..harness.ros_env import isolate_discovery
-    from .dds_transport import clean_stale_shm, use_udp_profile
+    from .dds_transport import clean_stale_shm, isolate_discovery, use_udp_profile
 
     args = list(sys.argv if argv is None else argv)
     isolate_discovery()
@@ -147,15 +146,24 @@ def _run(
 
 
 def plant_main(argv: Sequence[str] | None = None) -> int:
-    """``plant``: the simulated arm (or flexible link) behind its driver."""
+    """``plant``: the simulated arm (or flexible link) behind its driver, a lifecycle node.
+
+    It configures and activates itself unless its parameter ``wait_for_manager`` is true; then it
+    stays unconfigured until a lifecycle manager calls ``/plant/change_state``.
+    """
 
     def make(ctx: Any) -> Any:
         from .plant import PlantNode
 
-        return PlantNode(context=ctx, keep_log=False)
+        node = PlantNode(context=ctx, keep_log=False)
+        if not node.p["wait_for_manager"]:  # else a lifecycle manager calls /plant/change_state
+            node.trigger_configure()
+            node.trigger_activate()
+        return node
 
     def on_exit(node: Any) -> None:
         node.stop()
+        node.power_down()  # zero torque (no rcl call: the executor is already shut down)
 
     def finished(node: Any) -> bool:
         return bool(node.finished and node.p["shutdown_when_done"])
@@ -208,3 +216,14 @@ def recorder_main(argv: Sequence[str] | None = None) -> int:
         node.close()
 
     return _run(make, argv, on_exit=on_exit)
+
+
+def ros2_control_contract_main(argv: Sequence[str] | None = None) -> int:
+    """``ros2_control_contract``: the simulated arm behind ros2_control's topic contract."""
+
+    def make(ctx: Any) -> Any:
+        from .ros2_control_contract import Ros2ControlContractNode
+
+        return Ros2ControlContractNode(context=ctx)
+
+    return _run(make, argv, finished=lambda node: bool(node.finished))

@@ -95,12 +95,12 @@ class CliOption:
 #: A design step returns one JSON-able mapping, or a list of them (one per case, e.g. Example 4.1).
 DesignFn = Callable[[Mapping[str, Any]], dict[str, Any] | list[dict[str, Any]]]
 SimulateFn = Callable[[Mapping[str, Any], Path | None], ScenarioResult]
-RunFn = Callable[..., ScenarioResult]
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A runnable thesis example.
+    """A runnable thesis example (offline). Whether it also runs over ROS is decided by its
+    runtime, registered by the same name (:mod:`lipschitz_ctl.runtime.registry`).
 
     Attributes
     ----------
@@ -116,8 +116,6 @@ class Scenario:
         ``simulate(cfg, out_dir) -> ScenarioResult`` (offline), or ``None``;
         ``out_dir=None`` computes the metrics without writing figures. A
         simulation runs the scenario's whole design step itself.
-    run
-        ``run(cfg, out_dir, *, mode, seconds, bag_dir) -> ScenarioResult`` over ROS, or ``None``.
     options
         Extra CLI flags mapping to configuration keys.
     report_variants
@@ -130,7 +128,6 @@ class Scenario:
     section: str
     design: DesignFn | None = None
     simulate: SimulateFn | None = None
-    run: RunFn | None = None
     options: Sequence[CliOption] = ()
     report_variants: Sequence[tuple[str, Sequence[str]]] = ()
 
@@ -181,26 +178,3 @@ def require_keys(cfg: Mapping[str, Any], keys: Sequence[str], where: str) -> Non
     missing = [k for k in keys if k not in cfg]
     if missing:
         raise ConfigError(f"{where}: missing keys {missing}")
-
-
-def ros_run(name: str) -> RunFn:
-    """A ``Scenario.run`` that runs scenario ``name`` over ROS through the in-process harness.
-
-    The harness (``lipschitz_ctl.harness.run_scenario``) is imported lazily so
-    that listing scenarios or running offline never imports rclpy.
-    """
-
-    def _run(
-        cfg: Mapping[str, Any],
-        out_dir: Path,
-        *,
-        mode: str = "lockstep",
-        seconds: float | None = None,
-        bag_dir: Path | None = None,
-        recorder: str = "inprocess",
-    ) -> ScenarioResult:
-        from ..harness import run_scenario
-
-        return run_scenario(name, cfg, out_dir, mode=mode, seconds=seconds, bag_dir=bag_dir, recorder=recorder)
-
-    return _run

@@ -253,6 +253,25 @@ def trace_metrics(tr: Trace) -> dict[str, Any]:
     }
 
 
+def decentralized_gains(cfg: Mapping[str, Any], route: str) -> tuple[LargeScalePlant, list[FloatArray],
+                                                                       list[FloatArray]]:
+    """Example 3.1's plant and the per-subsystem gains Kᵢ (3.43), Lᵢ (3.44) of ``route`` (``are`` or ``lmi``).
+
+    The gains the offline ``simulate`` of ``large-scale-<route>`` runs with (ARE: the amplified Lᵢ).
+    """
+    if route == "are":
+        plant, _system, d = _are_design(cfg)
+        return plant, [s.K for s in d.subsystems], [s.L for s in d.subsystems]
+    if route == "lmi":
+        plant = plant_from_config(cfg, variant="example")
+        _system, dl = _lmi_design(cfg, plant)
+        ns = list(plant.sizes)
+        ms = [b.shape[1] for b in plant.B]
+        ps = [c.shape[0] for c in plant.C]
+        return (plant, split_block_diag(dl.K_D, ms, ns, name="K_D"), split_block_diag(dl.L_D, ns, ps, name="L_D"))
+    raise ConfigError(f"decentralized route must be 'are' or 'lmi', got {route!r}")
+
+
 # ------------------------------------------------------------------- figures
 def _subsystem_figure(tr: Trace, plant: LargeScalePlant, i: int, path: Path, *, title: str) -> Path:
     """Figure 3.1-3.4 layout: each state of subsystem i with its estimate, then uᵢ."""
