@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .conversions import STAMP_LABEL, array_labels, make_array, read_array
+from .conversions import STAMP_LABEL, _deserialize, array_cdr, array_labels, make_array, read_array, read_array_cdr
 from .errors import MalformedMessageError
 
 FloatArray = NDArray[np.float64]
@@ -92,6 +92,28 @@ class Layout:
     def encode(self, values: Sequence[float] | FloatArray, stamp: float) -> object:
         """A labelled ``Float64MultiArray`` of ``values`` (this layout's order) with ``stamp``."""
         return make_array(self.labels, values, stamp)
+
+    def encode_cdr(self, values: Sequence[float] | FloatArray, stamp: float) -> bytes:
+        """The CDR bytes of :meth:`encode` (``Publisher.publish(bytes)``; same labels, dims, data and stamp)."""
+        return array_cdr(self.labels, values, stamp)
+
+    def decode_cdr(self, data: bytes) -> tuple[FloatArray, float]:
+        """:meth:`decode` of the CDR bytes of a ``raw=True`` subscription.
+
+        The labels in this layout's order (every message this suite publishes) are read straight from the
+        bytes; anything else (other order, missing labels, a corrupt message) is deserialized and goes
+        through :meth:`decode`, so the values, the drops and the error messages are exactly those of
+        :meth:`decode`.
+
+        Raises
+        ------
+        MalformedMessageError
+            As :meth:`decode`, and for bytes that are not a Float64MultiArray.
+        """
+        try:
+            return read_array_cdr(data, self.labels)
+        except MalformedMessageError:
+            return self.decode(_deserialize(data, "Float64MultiArray"))
 
     def decode(self, msg: object) -> tuple[FloatArray, float]:
         """``(values, stamp)`` of a labelled array, the values in this layout's order, matched by name.

@@ -46,6 +46,7 @@ def run_scenario(
     bag_dir: Path | None = None,
     domain_id: int | None = None,
     node_overrides: dict[str, dict[str, Any]] | None = None,
+    recorder: str = "inprocess",
 ) -> ScenarioResult:
     """Run scenario ``name``'s nodes in-process for ``seconds`` and return metrics, figures and the bag.
 
@@ -54,9 +55,14 @@ def run_scenario(
     adaptive run recorded to the bag plus an ideal-controller run, as offline), plus
     ``rate_hz``, ``tick_interval_p99_ms``, ``latency_p50_ms``, ``latency_p99_ms``,
     ``latency_max_ms``, ``missed_ticks`` and ``bag``. Without ``seconds``: the runtime's
-    ``default_seconds``.
+    ``default_seconds``. ``recorder``:
+    ``inprocess`` (on the loop's executor) or ``process`` (the colcon ``recorder`` executable beside
+    it, :attr:`LoopOptions.recorder`).
     """
     if name in DECENTRALIZED_RUNS:  # one controller node per subsystem: its own loop (harness/large_scale.py)
+        if recorder != "inprocess" and bag_dir is not None:
+            raise HarnessError(f"scenario {name!r}: recorder {recorder!r} is not wired for the decentralized "
+                               "runs (their own loop records in-process); use recorder 'inprocess'")
         from .large_scale import run_large_scale
 
         result: ScenarioResult = run_large_scale(
@@ -75,6 +81,7 @@ def run_scenario(
         bag_dir=Path(bag_dir) if bag_dir is not None else Path("bags"),
         domain_id=domain_id,
         node_overrides=dict(node_overrides or {}),
+        recorder=recorder,
     )
 
     def run(*, overrides: Mapping[str, Mapping[str, Any]] | None = None, record: bool | None = None) -> RunRecord:

@@ -80,13 +80,14 @@ class ControllerNode(SampleConsumer):
                                   "runtime does not declare")
             self._layouts["estimate"] = layout
             self.sub_est = self.create_subscription(
-                Float64MultiArray, ESTIMATE, lambda m: self._on_array("estimate", m), self.qos(ESTIMATE)
+                Float64MultiArray, ESTIMATE, lambda m: self._on_array("estimate", m), self.qos(ESTIMATE), raw=True
             )
         if "observer" in self.inputs:
             assert self.runtime.observer_layout is not None  # ScenarioRuntime checks a law's inputs exist
             self._layouts["observer"] = self.runtime.observer_layout
             self.sub_obs = self.create_subscription(
-                Float64MultiArray, OBSERVER_STATE, lambda m: self._on_array("observer", m), self.qos(OBSERVER_STATE)
+                Float64MultiArray, OBSERVER_STATE, lambda m: self._on_array("observer", m), self.qos(OBSERVER_STATE),
+                raw=True,
             )
 
     def _command_order(self) -> list[int] | None:
@@ -109,6 +110,13 @@ class ControllerNode(SampleConsumer):
         msg.data = [effort[i] for i in self.command_order]
         return msg
 
+    def command_wire(self, effort: list[float], stamp: float) -> Any:
+        """What :meth:`command_message` publishes, labelled commands as their CDR bytes
+        (:meth:`Layout.encode_cdr`: the same labels, dims, data and stamp element)."""
+        if self.command_order is None:
+            return self.command_layout.encode_cdr(effort, stamp)
+        return self.command_message(effort, stamp)
+
     def on_new_epoch(self) -> None:
         self.law = self.setup.law(self.law_name)
         self.pending.clear()
@@ -119,9 +127,9 @@ class ControllerNode(SampleConsumer):
     def on_sample(self, t: float, sample: JointSample) -> None:
         self._add(sample.stamp, "joint_states", sample)
 
-    def _on_array(self, key: str, msg: Any) -> None:
+    def _on_array(self, key: str, data: Any) -> None:  # CDR bytes (raw subscription)
         try:
-            values, stamp = self._layouts[key].decode(msg)  # by name
+            values, stamp = self._layouts[key].decode_cdr(data)  # by name (msg_utils.codec)
         except MalformedMessageError as exc:
             self.drops.drop(f"malformed_{key}", str(exc))
             return
@@ -178,7 +186,7 @@ class ControllerNode(SampleConsumer):
         if not all(math.isfinite(v) for v in effort.tolist()):
             self.drops.drop("non_finite_output", f"control law returned {effort.tolist()}")
             return
-        self.pub.publish(self.command_message(self.saturate(effort), stamp))
+        self.pub.publish(self.command_wire(self.saturate(effort), stamp))
         self.published += 1
         self.step_time_max = max(self.step_time_max, time.perf_counter() - t_start)
 

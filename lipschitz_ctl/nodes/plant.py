@@ -71,7 +71,7 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
-from msg_utils.conversions import make_array, make_joint_state, read_array, sec_to_stamp_fields
+from msg_utils.conversions import array_cdr, joint_state_cdr, read_array_cdr, sec_to_stamp_fields, stamp_cdr
 from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import CLOCK, GROUND_TRUTH, JOINT_COMMANDS, JOINT_STATES, MATCHES, ORIGIN
 
@@ -303,7 +303,7 @@ class PlantNode(SuiteNode, LifecycleNode):
         self.pub_truth = self.create_publisher(Float64MultiArray, GROUND_TRUTH, self.qos(GROUND_TRUTH))
         self.pub_clock = self.create_publisher(ClockMsg, CLOCK, self.qos(CLOCK)) if self.lockstep else None
         self.sub_cmd = self.create_subscription(
-            Float64MultiArray, JOINT_COMMANDS, self.on_command, self.qos(JOINT_COMMANDS)
+            Float64MultiArray, JOINT_COMMANDS, self.on_command, self.qos(JOINT_COMMANDS), raw=True
         )
         self.sub_matches = self.create_subscription(DiagnosticStatus, MATCHES, self._on_matches, self.qos(MATCHES))
         self._graph_timer = self.create_timer(float(self.p["graph_check_period_s"]), self._check_publishers,
@@ -499,7 +499,6 @@ class PlantNode(SuiteNode, LifecycleNode):
             if self.loop.finished:
                 self.stop()
             return
-        from rosgraph_msgs.msg import Clock as ClockMsg
         from std_msgs.msg import Header
 
         stamp = sample.stamp
@@ -509,23 +508,22 @@ class PlantNode(SuiteNode, LifecycleNode):
             origin.frame_id = self.epoch
             self.pub_origin.publish(origin)
         if self.pub_clock is not None:
-            msg = ClockMsg()
-            msg.clock.sec, msg.clock.nanosec = sec_to_stamp_fields(stamp)
-            self.pub_clock.publish(msg)
+            self.pub_clock.publish(stamp_cdr(*sec_to_stamp_fields(stamp)))  # rosgraph_msgs/Clock as CDR bytes
         r = sample.reading
-        msg_state = make_joint_state(self.names, r.position, r.velocity, r.effort, stamp)
+        msg_state = joint_state_cdr(self.names, r.position, r.velocity, r.effort, stamp)
         published = time.perf_counter()
         self.pub_state.publish(msg_state)
         if sample.truth and self.loop.truth_labels is not None:
-            self.pub_truth.publish(make_array(self.loop.truth_labels, list(sample.truth), stamp))
+            self.pub_truth.publish(array_cdr(self.loop.truth_labels, list(sample.truth), stamp))
         # latency from the publication; the lockstep timeout from the end of it
         self.loop.mark_published(stamp, published, sent=time.perf_counter())
 
     # --------------------------------------------------------------------- commands
-    def on_command(self, msg: Any) -> None:
-        """Validate a command and hand it to the loop (latency measured for every command)."""
+    def on_command(self, data: bytes) -> None:
+        """Validate a command (CDR bytes, raw subscription) and hand it to the loop (latency measured for
+        every command)."""
         try:
-            values, stamp = read_array(msg, self.names)
+            values, stamp = read_array_cdr(data, self.names)
         except MalformedMessageError as exc:
             self.drops.drop("malformed", str(exc))
             return

@@ -8,7 +8,13 @@ from abc import ABCMeta, abstractmethod
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from msg_utils.conversions import JointSample, read_joint_state, stamp_to_sec
+from msg_utils.conversions import (
+    JointSample,
+    deserialize_joint_state,
+    read_joint_state,
+    read_joint_state_cdr,
+    stamp_to_sec,
+)
 from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import JOINT_STATES, ORIGIN
 
@@ -108,7 +114,9 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
         self.sub_origin = self.create_subscription(Header, ORIGIN, self._on_origin, self.qos(ORIGIN))
         self.pub_origin = (self.create_publisher(Header, ORIGIN, self.qos(ORIGIN))
                            if self.p["origin"] == "first_sample" and not self.lockstep else None)
-        self.sub_state = self.create_subscription(JointState, JOINT_STATES, self._on_state, self.qos(JOINT_STATES))
+        # raw: the CDR bytes, read by msg_utils.conversions.read_joint_state_cdr (no rclpy message object per sample)
+        self.sub_state = self.create_subscription(JointState, JOINT_STATES, self._on_state, self.qos(JOINT_STATES),
+                                                  raw=True)
 
     @property
     def samples(self) -> int:
@@ -121,13 +129,17 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
             self.gate.reset()
             self.on_new_epoch()
 
-    def _on_state(self, msg: Any) -> None:
+    def _on_state(self, data: bytes) -> None:
         self.received.tick(steady_now())
         try:
-            if self.p["joint_names"] and len(msg.name) != len(self.state_names):
-                sample = select_joints(msg, self.state_names)  # a robot's other joints beside ours
+            if self.p["joint_names"]:  # a robot's /joint_states: the message object (select_joints by name)
+                msg = deserialize_joint_state(data)
+                if len(msg.name) != len(self.state_names):  # type: ignore[attr-defined]
+                    sample = select_joints(msg, self.state_names)  # a robot's other joints beside ours
+                else:
+                    sample = read_joint_state(msg, self.state_names)
             else:
-                sample = read_joint_state(msg, self.state_names)
+                sample = read_joint_state_cdr(data, self.state_names)
         except MalformedMessageError as exc:
             self.drops.drop("malformed", str(exc))
             return
