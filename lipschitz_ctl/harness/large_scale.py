@@ -31,7 +31,7 @@ from ..controllers.decentralized import LocalController
 from ..drivers.large_scale import LargeScaleDriver
 from ..models.large_scale import LargeScalePlant
 from ..scenarios.large_scale import Trace
-from .loop import HarnessError, wait_for_links
+from .loop import HarnessError, spin_executor_until, wait_for_links
 from .ros_env import ros_context
 
 
@@ -170,11 +170,7 @@ class DecentralizedLoop:
     # ------------------------------------------------------------------------- running
     def spin_until(self, cond: Any, timeout_s: float, what: str) -> None:
         """Spin until ``cond()``; :class:`HarnessError` naming ``what`` after ``timeout_s``."""
-        end = time.monotonic() + timeout_s
-        while not cond():
-            if time.monotonic() > end:
-                raise HarnessError(f"timed out after {timeout_s:.1f} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.01)
+        spin_executor_until(self.executor, cond, timeout_s, what)
 
     def links(self) -> list[tuple[str, Any, int]]:
         """(label, publisher, subscribers it must see) of every link of the graph."""

@@ -37,6 +37,21 @@ class HarnessError(LipschitzCtlError):
     """The in-process loop could not be brought up or did not finish in time."""
 
 
+def spin_executor_until(executor: Any, cond: Callable[[], bool], timeout_s: float, what: str) -> None:
+    """Spin ``executor`` until ``cond()`` holds.
+
+    Raises
+    ------
+    HarnessError
+        After ``timeout_s`` s, naming ``what``.
+    """
+    end = time.monotonic() + timeout_s
+    while not cond():
+        if time.monotonic() > end:
+            raise HarnessError(f"timed out after {timeout_s:.1f} s waiting for {what}")
+        executor.spin_once(timeout_sec=0.01)
+
+
 def wait_for_links(spin_until: Callable[[Callable[[], bool], float, str], None],
                    links: list[tuple[str, Any, int]], timeout: float) -> None:
     """Spin until every ``(label, publisher, subscribers wanted)`` link is matched.
@@ -225,11 +240,7 @@ class Loop:
 
     def spin_until(self, cond: Any, timeout_s: float, what: str) -> None:
         """Spin until ``cond()`` holds; raise :class:`HarnessError` naming ``what`` after ``timeout_s``."""
-        end = time.monotonic() + timeout_s
-        while not cond():
-            if time.monotonic() > end:
-                raise HarnessError(f"timed out after {timeout_s:.1f} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.01)
+        spin_executor_until(self.executor, cond, timeout_s, what)
 
     def expected_matches(self) -> list[tuple[str, Any, int]]:
         """(label, publisher, number of subscribers it must see) for every link of the topology."""
