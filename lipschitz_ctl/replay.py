@@ -37,24 +37,35 @@ from .runtime.spec import RunLogs, RuntimeSetup
 
 @dataclass
 class Recorded:
-    """Recorded labelled arrays of one topic, by stamp."""
+    """Recorded labelled arrays of one topic: stamps (N,) and values (N, n), in the bag's order."""
 
     labels: tuple[str, ...]
-    by_stamp: dict[float, np.ndarray]
+    stamp: np.ndarray
+    values: np.ndarray
+
+    def last_by_stamp(self) -> tuple[np.ndarray, np.ndarray]:
+        """The distinct stamps (sorted) and the values last recorded with each (what a dict by stamp keeps)."""
+        u, rows = _last_rows(self.stamp)
+        return u, self.values[rows]
 
 
-def _arrays(messages: list[bags.RawMessage], topic: str) -> Recorded | None:
+def _last_rows(stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct ``stamps`` (sorted) and the index of the last row holding each."""
+    u, first_from_end = np.unique(stamps[::-1], return_index=True)
+    return u, stamps.size - 1 - first_from_end
+
+
+def _arrays(messages: bags.TopicMessages | None) -> Recorded | None:
     from msg_utils.batch_decode import decode_arrays
     from msg_utils.errors import MalformedMessageError
 
-    raws = [m.data for m in messages if m.topic == topic]
-    if not raws:
+    if messages is None or not len(messages):
         return None
     try:
-        batch = decode_arrays(raws)
+        batch = decode_arrays(messages.block)
     except MalformedMessageError:
         return None
-    return Recorded(batch.labels, {float(s): batch.values[i] for i, s in enumerate(batch.stamp)})
+    return Recorded(batch.labels, batch.stamp, batch.values)
 
 
 def _by_name(rec: Recorded | None, layout: Layout | None) -> Recorded | None:
@@ -64,7 +75,25 @@ def _by_name(rec: Recorded | None, layout: Layout | None) -> Recorded | None:
     if set(rec.labels) != set(layout.labels) or len(rec.labels) != len(layout.labels):
         return None
     order = [rec.labels.index(k) for k in layout.labels]
-    return Recorded(layout.labels, {s: v[order] for s, v in rec.by_stamp.items()})
+    return Recorded(layout.labels, rec.stamp, rec.values[:, order])
+
+
+def _vs_live(stamps: np.ndarray, mine: np.ndarray, live: Recorded) -> dict[str, Any]:
+    """Replayed rows ``mine`` (one per stamp of ``stamps``) against the recorded ones, matched by stamp.
+
+    Per stamp the last row counts (replayed and recorded alike), as in a dict keyed by stamp.
+    """
+    mine_u, mine_rows = _last_rows(stamps)
+    live_u, live_vals = live.last_by_stamp()
+    common, im, il = np.intersect1d(mine_u, live_u, assume_unique=True, return_indices=True)
+    diff = np.abs(mine[mine_rows[im]] - live_vals[il]) if common.size else np.zeros((0,))
+    return {
+        "matched": int(common.size),
+        "replayed": int(mine_u.size),
+        "recorded": int(live_u.size),
+        "max_abs_diff": float(diff.max()) if diff.size else None,
+        "identical": bool(common.size) and bool(diff.size) and float(diff.max()) == 0.0,
+    }
 
 
 def _replay_ticks(setup: RuntimeSetup, js: JointStateArrays, times: list[float], *, method: str,
@@ -124,18 +153,18 @@ def replay_offline(
         return replay_decentralized(bag, scenario=scenario, cfg=cfg, recover=recover)
     t_load = time.perf_counter()
     # /clock only tells lockstep from real time: an intact bag's metadata counts it, so it is not read
-    rec = bags.read_raw(bag, [JOINT_STATES, GROUND_TRUTH, ESTIMATE, OBSERVER_STATE], recover=recover)
+    rec = bags.read_topics(bag, [JOINT_STATES, GROUND_TRUTH, ESTIMATE, OBSERVER_STATE], recover=recover)
     if rec.bag_counts:
         n_clock = rec.bag_counts.get(CLOCK, 0)
     else:  # recovered from a damaged bag: count what survived of /clock
         n_clock = len(bags.recover_raw(bag, [CLOCK]).messages)
-    if not any(m.topic == JOINT_STATES for m in rec.messages):
+    states = rec.get(JOINT_STATES)
+    if states is None or not len(states):
         raise BagError(f"bag {bag} holds no {JOINT_STATES}")
     if scenario:
         rt = get_runtime(scenario)
     else:
-        first = next(m.data for m in rec.messages if m.topic == JOINT_STATES)
-        rt = runtime_for_joints(decode_joint_states([first]).names)
+        rt = runtime_for_joints(decode_joint_states([states.block[0]]).names)
     name = rt.name
     cfg = cfg if cfg is not None else load_scenario_config(name)
     setup = rt.setup(cfg)
@@ -150,16 +179,13 @@ def replay_offline(
 
     # --- the replay proper: decode -> estimator / observer, as fast as possible
     t0 = time.perf_counter()
-    js = joint_state_arrays(bag, rec.messages, rt.joint_names)
+    js = joint_state_arrays(bag, states, rt.joint_names)
     origin = None if (lockstep or not js.stamp.size) else float(js.stamp[0])
     times = [time_of(s, origin=origin, dt=dt) for s in js.stamp.tolist()]
     E, O = _replay_ticks(setup, js, times, method=method, observer_params=observer_params or {})
-    stamps = js.stamp.tolist()
-    est_out: dict[float, np.ndarray] = dict(zip(stamps, E)) if E is not None else {}
-    obs_out: dict[float, np.ndarray] = dict(zip(stamps, O)) if O is not None else {}
     replay_s = time.perf_counter() - t0
-    n = len(stamps)
-    duration = float(stamps[-1] - stamps[0] + dt) if n else 0.0
+    n = int(js.stamp.size)
+    duration = float(js.stamp[-1] - js.stamp[0] + dt) if n else 0.0
 
     out: dict[str, Any] = {
         "bag": str(bag),
@@ -172,47 +198,43 @@ def replay_offline(
         "load_s": load_s,
         "replay_s": replay_s,
         "speed_x_realtime": duration / replay_s if replay_s > 0 else None,
-        "topic_counts": {**({CLOCK: n_clock} if n_clock else {}), **bags.topic_counts(rec.messages)},
+        "topic_counts": {**({CLOCK: n_clock} if n_clock else {}), **rec.counts()},
         "complete_replay_s": None,
     }
-    # --- comparisons (recorded arrays matched to the runtime's layouts by label)
-    for key, topic, mine, layout in (("estimate", ESTIMATE, est_out, setup.estimate_layout),
-                                     ("observer", OBSERVER_STATE, obs_out, rt.observer_layout)):
-        live = _by_name(_arrays(rec.messages, topic), layout)
-        if live is None or not mine:
+    # --- comparisons (recorded arrays matched to the runtime's layouts by label), vectorized by stamp
+    for key, topic, mine, layout in (("estimate", ESTIMATE, E, setup.estimate_layout),
+                                     ("observer", OBSERVER_STATE, O, rt.observer_layout)):
+        live = _by_name(_arrays(rec.get(topic)), layout)
+        if live is None or mine is None or not n:
             continue
-        common = [s for s in mine if s in live.by_stamp]
-        diff = np.array([np.abs(mine[s] - live.by_stamp[s]) for s in common]) if common else np.zeros((0,))
-        out[f"{key}_vs_live"] = {
-            "matched": len(common),
-            "replayed": len(mine),
-            "recorded": len(live.by_stamp),
-            "max_abs_diff": float(diff.max()) if diff.size else None,
-            "identical": bool(common) and bool(diff.size) and float(diff.max()) == 0.0,
-        }
-    truth = _arrays(rec.messages, GROUND_TRUTH)
+        out[f"{key}_vs_live"] = _vs_live(js.stamp, mine, live)
+    truth = _arrays(rec.get(GROUND_TRUTH))
     if truth is not None and rt.replay_errors is not None:
-        out["vs_truth"] = rt.replay_errors(_replay_logs(setup, js, truth, est_out, obs_out, method))
+        out["vs_truth"] = rt.replay_errors(_replay_logs(setup, js, truth, E, O))
     total = time.perf_counter() - t_load
     out["complete_replay_s"] = total
     out["speed_x_realtime_including_io"] = duration / total if total > 0 else None
     return out
 
 
-def _replay_logs(setup: RuntimeSetup, js: JointStateArrays, truth: Recorded, est: dict[float, np.ndarray],
-                 obs: dict[float, np.ndarray], method: str) -> RunLogs:
+def _replay_logs(setup: RuntimeSetup, js: JointStateArrays, truth: Recorded, est: np.ndarray | None,
+                 obs: np.ndarray | None) -> RunLogs:
     """The replayed samples that have recorded ground truth, as :class:`RunLogs` (``commanded``: the
-    effort the joint states report; ``tick``: periods since the first such sample)."""
-    keep = [i for i, s in enumerate(js.stamp.tolist()) if s in truth.by_stamp]
+    effort the joint states report; ``tick``: periods since the first such sample). ``est`` / ``obs``:
+    the replayed rows, one per joint state (None: no estimator / observer)."""
+    truth_u, truth_vals = truth.last_by_stamp()
+    keep = np.flatnonzero(np.isin(js.stamp, truth_u))
     stamps = js.stamp[keep]
     rt = setup.runtime
     dt = setup.period
-    tick = np.rint((stamps - stamps[0]) / dt).astype(np.int64) if keep else np.zeros(0, dtype=np.int64)
-    T = np.array([truth.by_stamp[float(s)] for s in stamps]) if keep else np.zeros((0, len(truth.labels)))
+    tick = np.rint((stamps - stamps[0]) / dt).astype(np.int64) if keep.size else np.zeros(0, dtype=np.int64)
+    T = truth_vals[np.searchsorted(truth_u, stamps)] if keep.size else np.zeros((0, len(truth.labels)))
+    all_stamps = js.stamp.tolist()
     return RunLogs(
         dt=dt, law="", tick=tick, stamp=stamps, position=js.position[keep], velocity=js.velocity[keep],
-        commanded=js.effort[keep], truth=T, truth_labels=truth.labels, observer=obs,
-        observer_layout=rt.observer_layout, estimates=est,
+        commanded=js.effort[keep], truth=T, truth_labels=truth.labels,
+        observer=dict(zip(all_stamps, obs)) if obs is not None else {},
+        observer_layout=rt.observer_layout, estimates=dict(zip(all_stamps, est)) if est is not None else {},
         estimate_layout=setup.estimate_layout,
     )
 

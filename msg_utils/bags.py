@@ -1,4 +1,4 @@
-"""rosbag2 MCAP bags: writing (rosbags), reading (rosbags AnyReader) and truncated-bag recovery (mcap).
+"""rosbag2 MCAP bags: writing (rosbags), reading (rosbags AnyReader, or indexed), truncated-bag recovery (mcap).
 
 A bag is a directory with ``metadata.yaml`` (rosbag2 version 9) and one
 ``.mcap`` file (profile ``ros2``, Jazzy RIHS01 type hashes, offered QoS
@@ -10,6 +10,16 @@ summary and end magic and often no ``metadata.yaml``; rosbags refuses it.
 :func:`iter_raw` then raises :class:`BagError` saying so, and
 :func:`recover_raw` reads every complete chunk with mcap's
 ``NonSeekingReader``.
+
+:func:`read_topics` reads the messages of a few topics of an intact bag without a
+Python object per message: mcap's reader parses the summary (chunk indexes,
+channels), numpy reads the message indexes and the message record headers, and
+the payloads stay in the file's bytes (a
+:class:`~msg_utils.batch_decode.MessageBlock` per topic). It returns exactly what
+:func:`read_raw` returns (same messages, order, bytes and counts); a bag it does
+not fully understand (no metadata or summary, compressed chunks, a checksum,
+record or count mismatch, ...) is read by :func:`read_raw` instead, so the
+errors for a damaged bag are the same too.
 """
 
 from __future__ import annotations
@@ -22,7 +32,12 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from lipschitz_ctl.errors import BagError
+
+from .batch_decode import MessageBlock
 
 
 def typestore() -> object:
@@ -358,3 +373,209 @@ def topic_counts(messages: Sequence[RawMessage]) -> dict[str, int]:
     for m in messages:
         counts[m.topic] = counts.get(m.topic, 0) + 1
     return counts
+
+
+# ------------------------------------------------------------------ indexed reading (no object per message)
+@dataclass(frozen=True)
+class TopicMessages:
+    """The messages of one topic in the order :func:`iter_raw` yields them, as arrays."""
+
+    topic: str
+    msgtype: str
+    #: Receive (log) time of every message [ns].
+    log_time_ns: NDArray[np.int64]
+    #: The CDR bytes of every message.
+    block: MessageBlock
+    #: Where each message sits in the bag's reading order (comparable across the topics of one read).
+    order: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        return len(self.block)
+
+    def raw_messages(self) -> list[RawMessage]:
+        """The messages as :class:`RawMessage` objects (one per message)."""
+        return [RawMessage(self.topic, self.msgtype, t, d)
+                for t, d in zip(self.log_time_ns.tolist(), self.block.tolist())]
+
+
+@dataclass
+class BagTopics:
+    """What :func:`read_topics` read: the messages per topic, and whether the bag was complete."""
+
+    topics: dict[str, TopicMessages]
+    complete: bool
+    error: str = ""
+    #: Messages per topic of the whole bag from its metadata (intact bags; else empty), as in :class:`Recovery`.
+    bag_counts: dict[str, int] = field(default_factory=dict)
+    #: True when read by the indexed reader, False when via :func:`read_raw`.
+    indexed: bool = False
+
+    def get(self, topic: str) -> TopicMessages | None:
+        """The messages of ``topic`` (None if none were read)."""
+        return self.topics.get(topic)
+
+    def counts(self) -> dict[str, int]:
+        """Messages read per topic, in the order the topics first appear (as :func:`topic_counts`)."""
+        first = sorted((int(m.log_time_ns[0]), int(m.order[0]), t) for t, m in self.topics.items() if len(m))
+        return {t: len(self.topics[t]) for _, _, t in first}
+
+
+def topics_of(messages: Sequence[RawMessage], topics: Sequence[str] | None = None) -> dict[str, TopicMessages]:
+    """Group ``messages`` (in their order) into :class:`TopicMessages` per topic."""
+    by: dict[str, list[int]] = {}
+    for i, m in enumerate(messages):
+        if topics is None or m.topic in topics:
+            by.setdefault(m.topic, []).append(i)
+    out = {}
+    for topic, idx in by.items():
+        out[topic] = TopicMessages(
+            topic, messages[idx[0]].msgtype,
+            np.array([messages[i].timestamp_ns for i in idx], dtype=np.int64),
+            MessageBlock.of([messages[i].data for i in idx]), np.array(idx, dtype=np.int64),
+        )
+    return out
+
+
+def read_topics(path: Path | str, topics: Sequence[str] | None = None, *, recover: bool = False) -> BagTopics:
+    """The messages of ``topics`` (None: all) of a bag, per topic, as arrays.
+
+    Same messages, order, bytes, counts and errors as :func:`read_raw` (see the
+    module docstring): the indexed reader is used when the bag is intact and
+    fully indexed, :func:`read_raw` otherwise.
+
+    Raises
+    ------
+    BagError
+        If the bag is unreadable and ``recover`` is False (the message of :func:`read_raw`).
+    """
+    try:
+        return _read_indexed(Path(path), topics)
+    except _NotIndexed:
+        pass
+    rec = read_raw(path, topics, recover=recover)
+    return BagTopics(topics_of(rec.messages), rec.complete, rec.error, rec.bag_counts)
+
+
+class _NotIndexed(Exception):
+    """The indexed reader does not vouch for this bag: read it with :func:`read_raw`."""
+
+
+_MAGIC = b"\x89MCAP0\r\n"
+_OP_CHUNK, _OP_MESSAGE_INDEX, _OP_MESSAGE = 0x06, 0x07, 0x05
+#: Message record: opcode u8, length u64, channel u16, sequence u32, log time u64, publish time u64, then data.
+_MSG_HEAD = 1 + 8 + 2 + 4 + 8 + 8
+
+
+def _u64(buf: NDArray[np.uint8], at: NDArray[np.int64], skip: int) -> NDArray[np.uint64]:
+    """The little-endian uint64 at byte ``at + skip`` of ``buf``, for every ``at``."""
+    return np.ascontiguousarray(buf[at[:, None] + (skip + np.arange(8))]).view("<u8")[:, 0]
+
+
+def _metadata(bagdir: Path) -> tuple[Path, dict[str, int], dict[str, str]]:
+    """The one .mcap file, messages per topic and type per topic that ``metadata.yaml`` lists."""
+    import yaml
+
+    meta_file = bagdir / "metadata.yaml"
+    if not meta_file.is_file():
+        raise _NotIndexed("no metadata.yaml")
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    try:
+        info = yaml.load(meta_file.read_text(), Loader=loader)["rosbag2_bagfile_information"]
+        files = list(info["relative_file_paths"])
+        counts: dict[str, int] = {}
+        types: dict[str, str] = {}
+        for entry in info["topics_with_message_count"]:
+            name = entry["topic_metadata"]["name"]
+            counts[name] = counts.get(name, 0) + int(entry["message_count"])
+            types[name] = str(entry["topic_metadata"]["type"])
+        plain = info.get("storage_identifier") == "mcap" and not info.get("compression_format")
+    except Exception as exc:  # anything unexpected: rosbags decides
+        raise _NotIndexed(f"metadata.yaml: {exc}") from exc
+    if len(files) != 1 or not plain or not (bagdir / files[0]).is_file():
+        raise _NotIndexed("not one uncompressed .mcap file")
+    return bagdir / files[0], counts, types
+
+
+def _read_indexed(path: Path, topics: Sequence[str] | None) -> BagTopics:
+    """:func:`read_topics` for an intact, indexed, uncompressed bag (else :class:`_NotIndexed`).
+
+    Checks what rosbags checks when it reads the same messages (every chunk's size
+    and CRC, the record framing) plus what only an index can get wrong (the message
+    index entries point at message records of their channel with their log time, and
+    the counts per topic equal the metadata's).
+    """
+    import io
+    import zlib
+
+    from mcap.reader import SeekingReader
+
+    if not path.exists():
+        raise _NotIndexed("missing")
+    bagdir = path.parent if path.is_file() else path
+    mcap_path, bag_counts, types = _metadata(bagdir)
+    data = mcap_path.read_bytes()
+    if len(data) < 2 * len(_MAGIC) or data[: len(_MAGIC)] != _MAGIC or data[-len(_MAGIC):] != _MAGIC:
+        raise _NotIndexed("no MCAP magic at both ends")
+    try:
+        summary = SeekingReader(io.BytesIO(data)).get_summary()
+    except Exception as exc:
+        raise _NotIndexed(f"summary: {exc}") from exc
+    if summary is None or not summary.chunk_indexes:
+        raise _NotIndexed("no chunk index")
+    channels = {cid: ch for cid, ch in summary.channels.items() if topics is None or ch.topic in topics}
+    if any(ch.message_encoding != "cdr" for ch in channels.values()):
+        raise _NotIndexed("not CDR")
+    buf = np.frombuffer(data, dtype=np.uint8)
+    parts: dict[str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]] = {}
+    for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        start = ci.chunk_start_offset
+        if ci.compression or start + 9 + 40 > len(data) or data[start] != _OP_CHUNK:
+            raise _NotIndexed("compressed chunk or no chunk record at its index")
+        head = np.frombuffer(data, dtype="<u8", count=4, offset=start + 1)  # record length, start, end, size
+        crc = int.from_bytes(data[start + 33 : start + 37], "little")
+        clen = int.from_bytes(data[start + 37 : start + 41], "little")
+        rec0 = start + 41 + clen + 8
+        size = int(head[3])
+        if clen or size != ci.uncompressed_size or int.from_bytes(data[rec0 - 8 : rec0], "little") != size \
+                or rec0 + size > start + 9 + int(head[0]) or rec0 + size > len(data):
+            raise _NotIndexed("chunk record framing")
+        if crc and zlib.crc32(data[rec0 : rec0 + size]) != crc:
+            raise _NotIndexed("chunk checksum mismatch")
+        for cid, ch in channels.items():
+            at = ci.message_index_offsets.get(cid)
+            if at is None:
+                continue
+            if at + 15 > len(data) or data[at] != _OP_MESSAGE_INDEX \
+                    or int.from_bytes(data[at + 9 : at + 11], "little") != cid:
+                raise _NotIndexed("message index record")
+            nbytes = int.from_bytes(data[at + 11 : at + 15], "little")
+            if nbytes % 16 or at + 15 + nbytes > len(data):
+                raise _NotIndexed("message index length")
+            entries = np.frombuffer(data, dtype="<u8", count=nbytes // 8, offset=at + 15).reshape(-1, 2)
+            log_time = entries[:, 0].astype(np.int64)
+            off = entries[:, 1].astype(np.int64)
+            if off.size and (int(entries[:, 1].max()) + _MSG_HEAD > size):
+                raise _NotIndexed("message index offset outside its chunk")
+            keep = (log_time >= ci.message_start_time) & (log_time <= ci.message_end_time)  # what rosbags yields
+            parts.setdefault(ch.topic, []).append((log_time[keep], rec0 + off[keep],
+                                                   np.full(int(keep.sum()), rec0 + size, dtype=np.int64)))
+    out: dict[str, TopicMessages] = {}
+    for topic, pieces in parts.items():
+        log_time = np.concatenate([p[0] for p in pieces])
+        rec = np.concatenate([p[1] for p in pieces])
+        chunk_end = np.concatenate([p[2] for p in pieces])
+        order = np.lexsort((rec, log_time))  # rosbags: by log time, then by position in the file
+        log_time, rec, chunk_end = log_time[order], rec[order], chunk_end[order]
+        cids = np.array([cid for cid, ch in channels.items() if ch.topic == topic], dtype=np.int64)
+        length = _u64(buf, rec, 1).astype(np.int64)
+        chan = buf[rec + 9].astype(np.int64) | (buf[rec + 10].astype(np.int64) << 8)
+        ends = rec + 9 + length
+        if not (np.all(buf[rec] == _OP_MESSAGE) and np.all(length >= _MSG_HEAD - 9) and np.all(ends <= chunk_end)
+                and np.all(np.isin(chan, cids)) and np.array_equal(_u64(buf, rec, 15).astype(np.int64), log_time)):
+            raise _NotIndexed(f"message records of {topic} disagree with the index")
+        out[topic] = TopicMessages(topic, types.get(topic, ""), log_time,
+                                   MessageBlock(data, rec + _MSG_HEAD, length - (_MSG_HEAD - 9)), rec)
+    names = set(topics) if topics is not None else {*bag_counts, *(ch.topic for ch in channels.values())}
+    if any((len(out[t]) if t in out else 0) != bag_counts.get(t, 0) for t in names):
+        raise _NotIndexed("message counts differ from metadata.yaml")
+    return BagTopics(out, complete=True, bag_counts=bag_counts, indexed=True)

@@ -11,6 +11,11 @@ message with the same length and the same header-independent name bytes is
 then read with one ``np.frombuffer`` view. Messages that do not fit the
 layout are decoded with rclpy one by one, so the result is always what
 rclpy would give.
+
+The messages come as a :class:`MessageBlock` (one buffer, offsets and sizes; what
+:func:`msg_utils.bags.read_topics` returns, without a Python object per message) or as a
+list of ``bytes``; either way the fixed-layout rows are compared and read as one
+``(N, size)`` array.
 """
 
 from __future__ import annotations
@@ -26,6 +31,69 @@ from .errors import MalformedMessageError
 
 FloatArray = NDArray[np.float64]
 ENCAPSULATION = 4
+IntArray = NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class MessageBlock:
+    """N serialized messages in one buffer: message ``i`` is ``buffer[offsets[i] : offsets[i] + sizes[i]]``."""
+
+    buffer: bytes
+    offsets: IntArray
+    sizes: IntArray
+
+    @classmethod
+    def of(cls, raws: Sequence[bytes]) -> MessageBlock:
+        """The messages ``raws`` concatenated into one block (in order)."""
+        sizes = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
+        offsets = np.zeros(len(raws), dtype=np.int64)
+        if len(raws) > 1:
+            np.cumsum(sizes[:-1], out=offsets[1:])
+        return cls(b"".join(raws), offsets, sizes)
+
+    def __len__(self) -> int:
+        return int(self.sizes.size)
+
+    def __getitem__(self, i: int) -> bytes:
+        o = int(self.offsets[i])
+        return bytes(self.buffer[o : o + int(self.sizes[i])])
+
+    def tolist(self) -> list[bytes]:
+        """Every message as ``bytes`` (one object per message: for small blocks and fallbacks)."""
+        mv = memoryview(self.buffer)
+        return [bytes(mv[o : o + n]) for o, n in zip(self.offsets.tolist(), self.sizes.tolist())]
+
+    def rows(self, idx: NDArray[np.intp], width: int) -> NDArray[np.uint8]:
+        """The first ``width`` bytes of the messages ``idx`` as one C-contiguous ``(len(idx), width)`` array.
+
+        Raises
+        ------
+        MalformedMessageError
+            If one of those messages is shorter than ``width`` bytes.
+        """
+        if idx.size and int(self.sizes[idx].min()) < width:
+            raise MalformedMessageError(f"message shorter than the {width} bytes to read")
+        mv = memoryview(self.buffer)
+        joined = b"".join([mv[o : o + width] for o in self.offsets[idx].tolist()])
+        return np.frombuffer(joined, dtype=np.uint8).reshape(idx.size, width)
+
+
+def as_block(raws: Sequence[bytes] | MessageBlock) -> MessageBlock:
+    """``raws`` as a :class:`MessageBlock` (unchanged if it is one)."""
+    return raws if isinstance(raws, MessageBlock) else MessageBlock.of(raws)
+
+
+def _rows_with_prefix(block: MessageBlock, size: int, start: int, prefix: bytes) -> tuple[NDArray[np.intp],
+                                                                                        NDArray[np.uint8]]:
+    """Indexes and ``(k, size)`` rows of the messages of exactly ``size`` bytes whose bytes from ``start``
+    on begin with ``prefix`` (the rows that share the first message's layout)."""
+    idx = np.flatnonzero(block.sizes == size)
+    rows = block.rows(idx, size)
+    if prefix:
+        same = (rows[:, start : start + len(prefix)] == np.frombuffer(prefix, dtype=np.uint8)).all(axis=1)
+        if not same.all():
+            idx, rows = idx[same], rows[same]
+    return idx, rows
 
 
 @dataclass(frozen=True)
@@ -104,7 +172,7 @@ class JointStateBatch:
     fallback: int = 0  # messages decoded one by one with rclpy
 
 
-def decode_joint_states(raws: Sequence[bytes]) -> JointStateBatch:
+def decode_joint_states(raws: Sequence[bytes] | MessageBlock) -> JointStateBatch:
     """Decode JointState CDR messages (see the module docstring for how, and why).
 
     Raises
@@ -115,9 +183,10 @@ def decode_joint_states(raws: Sequence[bytes]) -> JointStateBatch:
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
-    if not raws:
+    block = as_block(raws)
+    if not len(block):
         raise MalformedMessageError("no JointState messages to decode")
-    first = raws[0]
+    first = block[0]
     lay = parse_layout(first)
     ref = deserialize_message(first, JointState)
     n = len(lay.names)
@@ -127,20 +196,17 @@ def decode_joint_states(raws: Sequence[bytes]) -> JointStateBatch:
         np.array_equal(got[0], np.asarray(ref.position)) and np.array_equal(got[1], np.asarray(ref.velocity))
     ):
         raise MalformedMessageError("JointState layout parse disagrees with rclpy; refusing the fast path")
-    name_bytes = first[lay.names_span[0] : lay.names_span[1]]
     a, b = lay.names_span
-    fits = [len(r) == lay.size and r[a:b] == name_bytes for r in raws]
-    N = len(raws)
+    idx, block_rows = _rows_with_prefix(block, lay.size, a, first[a:b])
+    N = len(block)
     stamp = np.empty(N)
     pos = np.empty((N, n))
     vel = np.empty((N, n))
     eff = np.zeros((N, n))
-    idx = np.flatnonzero(fits)
     if idx.size:
-        block = np.frombuffer(b"".join(raws[int(i)] for i in idx), dtype=np.uint8).reshape(idx.size, lay.size)
 
         def col(off: int, dtype: str, width: int) -> NDArray[np.generic]:
-            return np.ascontiguousarray(block[:, off : off + width]).view(dtype)
+            return np.ascontiguousarray(block_rows[:, off : off + width]).view(dtype)
 
         sec = col(ENCAPSULATION, "<i4", 4)[:, 0].astype(float)
         nsec = col(ENCAPSULATION + 4, "<u4", 4)[:, 0].astype(float)
@@ -149,9 +215,11 @@ def decode_joint_states(raws: Sequence[bytes]) -> JointStateBatch:
         vel[idx] = col(lay.velocity, "<f8", 8 * n)
         if lay.n_effort:
             eff[idx] = col(lay.effort, "<f8", 8 * n)
+    fits = np.zeros(N, dtype=bool)
+    fits[idx] = True
     fallback = 0
-    for i in np.flatnonzero(~np.asarray(fits, dtype=bool)):
-        m = deserialize_message(raws[int(i)], JointState)
+    for i in np.flatnonzero(~fits):
+        m = deserialize_message(block[int(i)], JointState)
         if tuple(m.name) != lay.names:
             raise MalformedMessageError(f"message {i} has joints {list(m.name)}, the first {list(lay.names)}")
         stamp[i] = float(m.header.stamp.sec) + 1e-9 * float(m.header.stamp.nanosec)
@@ -198,7 +266,7 @@ def _array_layout(data: bytes) -> tuple[tuple[str, ...], int, int]:
     return tuple(label.split(",")), off, count
 
 
-def decode_arrays(raws: Sequence[bytes]) -> ArrayBatch:
+def decode_arrays(raws: Sequence[bytes] | MessageBlock) -> ArrayBatch:
     """Decode labelled Float64MultiArrays (same approach and checks as :func:`decode_joint_states`).
 
     Raises
@@ -211,25 +279,25 @@ def decode_arrays(raws: Sequence[bytes]) -> ArrayBatch:
 
     from .conversions import STAMP_LABEL
 
-    if not raws:
+    block = as_block(raws)
+    if not len(block):
         raise MalformedMessageError("no Float64MultiArray messages to decode")
-    labels, off, count = _array_layout(raws[0])
+    first = block[0]
+    labels, off, count = _array_layout(first)
     if labels[-1] != STAMP_LABEL or len(labels) != count:
         raise MalformedMessageError(f"labels {list(labels)} must match {count} values and end with 'stamp'")
-    ref = deserialize_message(raws[0], Float64MultiArray)
-    first = np.frombuffer(raws[0][off:], dtype="<f8")
-    if not np.array_equal(first, np.asarray(ref.data)):
+    ref = deserialize_message(first, Float64MultiArray)
+    if not np.array_equal(np.frombuffer(first[off:], dtype="<f8"), np.asarray(ref.data)):
         raise MalformedMessageError("Float64MultiArray layout parse disagrees with rclpy; refusing the fast path")
-    head = raws[0][:off]
-    size = len(raws[0])
-    fits = [len(r) == size and r[:off] == head for r in raws]
-    vals = np.empty((len(raws), count))
-    idx = np.flatnonzero(fits)
+    idx, rows = _rows_with_prefix(block, len(first), 0, first[:off])
+    vals = np.empty((len(block), count))
     if idx.size:
-        vals[idx] = np.frombuffer(b"".join(raws[int(i)][off:] for i in idx), dtype="<f8").reshape(idx.size, count)
+        vals[idx] = np.ascontiguousarray(rows[:, off:]).view("<f8")
+    fits = np.zeros(len(block), dtype=bool)
+    fits[idx] = True
     fallback = 0
-    for i in np.flatnonzero(~np.asarray(fits, dtype=bool)):
-        m = deserialize_message(raws[int(i)], Float64MultiArray)
+    for i in np.flatnonzero(~fits):
+        m = deserialize_message(block[int(i)], Float64MultiArray)
         if len(m.layout.dim) != 1 or tuple(m.layout.dim[0].label.split(",")) != labels:
             raise MalformedMessageError(f"message {i} has other labels than the first ({list(labels)})")
         vals[i] = m.data

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from msg_utils import bags
-from msg_utils.batch_decode import decode_joint_states
+from msg_utils.batch_decode import MessageBlock, decode_joint_states
 from msg_utils.conversions import JointSample, read_array_any
 from msg_utils.errors import MalformedMessageError
 from msg_utils.topics import GROUND_TRUTH, JOINT_STATES
@@ -35,17 +35,23 @@ class JointStateArrays:
     effort: FloatArray
 
 
-def joint_state_arrays(bag: Path | str, messages: Sequence[bags.RawMessage],
+def joint_state_arrays(bag: Path | str, messages: Sequence[bags.RawMessage] | bags.TopicMessages | None,
                        joint_names: Sequence[str]) -> JointStateArrays:
     """Decode every ``/joint_states`` message of ``messages`` in one batch, sorted by stamp (stable).
+
+    ``messages``: the bag's messages (the ``/joint_states`` ones are used), or the
+    ``/joint_states`` of :func:`msg_utils.bags.read_topics` (None: there were none).
 
     Raises
     ------
     BagError
         No joint states, undecodable ones, or joints other than ``joint_names``.
     """
-    states = [m.data for m in messages if m.topic == JOINT_STATES]
-    if not states:
+    if isinstance(messages, bags.TopicMessages):
+        states: MessageBlock | list[bytes] = messages.block
+    else:
+        states = [m.data for m in messages or () if m.topic == JOINT_STATES]
+    if not len(states):
         raise BagError(f"bag {bag} holds no {JOINT_STATES} messages")
     try:
         batch = decode_joint_states(states)
