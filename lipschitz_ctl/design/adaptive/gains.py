@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
@@ -82,6 +81,8 @@ def design_feedback(
             raise ValidationError(f"poles must have n={n} entries, got {pl.shape[0]}")
         if np.any(pl.real >= 0):
             raise AssumptionError("(4.39)", f"requested poles must have negative real parts, got {pl.tolist()}")
+        import control  # lazily: python-control pulls in scipy.signal and matplotlib (~1.2 s of imports)
+
         cv = np.asarray(control.place(M, h.reshape(n, 1), pl), dtype=float).reshape(-1)
     else:
         cv = as_vector("c", c, size=n)

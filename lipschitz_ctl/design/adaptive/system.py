@@ -19,7 +19,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
@@ -233,6 +232,8 @@ def check_a44(M: FloatArray, h: FloatArray) -> float:
         ``"A4.4"`` with the rank and the singular values when (M, h) is not controllable.
     """
     n = M.shape[0]
+    import control  # lazily: python-control pulls in scipy.signal and matplotlib (~1.2 s of imports)
+
     C = np.asarray(control.ctrb(M, h.reshape(n, 1)), dtype=float)
     sv = np.linalg.svd(C, compute_uv=False)
     ratio = float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
