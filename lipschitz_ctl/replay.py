@@ -146,14 +146,16 @@ def replay_offline(
     from .config import load_scenario_config
     from .drivers.bag_replay import joint_state_arrays
     from .nodes.common import time_of
-    from .replay_decentralized import ROUTES, is_decentralized_bag, replay_decentralized
+    from .replay_decentralized import ROUTES, replay_decentralized, subsystem_count
     from .runtime.registry import get_runtime, runtime_for_joints
 
-    if scenario in ROUTES or (scenario is None and is_decentralized_bag(bag)):  # Chapter 3: per-subsystem topics
+    if scenario in ROUTES:  # Chapter 3: per-subsystem topics
         return replay_decentralized(bag, scenario=scenario, cfg=cfg, recover=recover)
     t_load = time.perf_counter()
     # /clock only tells lockstep from real time: an intact bag's metadata counts it, so it is not read
     rec = bags.read_topics(bag, [JOINT_STATES, GROUND_TRUTH, ESTIMATE, OBSERVER_STATE], recover=recover)
+    if scenario is None and subsystem_count(rec.bag_counts) > 0:  # the metadata lists per-subsystem topics
+        return replay_decentralized(bag, scenario=scenario, cfg=cfg, recover=recover)
     if rec.bag_counts:
         n_clock = rec.bag_counts.get(CLOCK, 0)
     else:  # recovered from a damaged bag: count what survived of /clock
@@ -223,12 +225,13 @@ def _replay_logs(setup: RuntimeSetup, js: JointStateArrays, truth: Recorded, est
     effort the joint states report; ``tick``: periods since the first such sample). ``est`` / ``obs``:
     the replayed rows, one per joint state (None: no estimator / observer)."""
     truth_u, truth_vals = truth.last_by_stamp()
-    keep = np.flatnonzero(np.isin(js.stamp, truth_u))
+    at = np.minimum(np.searchsorted(truth_u, js.stamp), max(truth_u.size - 1, 0))
+    keep = np.flatnonzero(truth_u[at] == js.stamp) if truth_u.size else np.zeros(0, dtype=np.intp)
     stamps = js.stamp[keep]
     rt = setup.runtime
     dt = setup.period
     tick = np.rint((stamps - stamps[0]) / dt).astype(np.int64) if keep.size else np.zeros(0, dtype=np.int64)
-    T = truth_vals[np.searchsorted(truth_u, stamps)] if keep.size else np.zeros((0, len(truth.labels)))
+    T = truth_vals[at[keep]] if keep.size else np.zeros((0, len(truth.labels)))
     all_stamps = js.stamp.tolist()
     return RunLogs(
         dt=dt, law="", tick=tick, stamp=stamps, position=js.position[keep], velocity=js.velocity[keep],

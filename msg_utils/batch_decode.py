@@ -73,9 +73,14 @@ class MessageBlock:
         """
         if idx.size and int(self.sizes[idx].min()) < width:
             raise MalformedMessageError(f"message shorter than the {width} bytes to read")
-        mv = memoryview(self.buffer)
-        joined = b"".join([mv[o : o + width] for o in self.offsets[idx].tolist()])
-        return np.frombuffer(joined, dtype=np.uint8).reshape(idx.size, width)
+        if not idx.size:
+            return np.zeros((0, width), dtype=np.uint8)
+        from numpy.lib.stride_tricks import sliding_window_view
+
+        # every window of ``width`` bytes of the buffer is a (strided) row of this view; taking the rows
+        # that start at the offsets copies them, in C, into one contiguous array
+        windows = sliding_window_view(np.frombuffer(self.buffer, dtype=np.uint8), width)
+        return windows[self.offsets[idx]]
 
 
 def as_block(raws: Sequence[bytes] | MessageBlock) -> MessageBlock:

@@ -29,7 +29,6 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize_scalar
 
 from ..errors import NumericalError, ValidationError
 from ..validation import as_matrix, as_square
@@ -115,6 +114,8 @@ def _refine(M: FloatArray, N: FloatArray, lo: float, hi: float) -> tuple[float, 
     """Minimize σ_min(ω) on [lo, hi] (bounded Brent); returns (σ, ω)."""
     if hi - lo <= 1e-15 * max(1.0, hi):
         return sigma_min(M, N, lo), lo
+    from scipy.optimize import minimize_scalar  # lazily: scipy.optimize costs ~0.4 s of imports
+
     res = minimize_scalar(
         lambda w: sigma_min(M, N, w),
         bounds=(lo, hi),

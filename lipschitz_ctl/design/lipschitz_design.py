@@ -23,7 +23,6 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
@@ -61,6 +60,8 @@ def _rank_tol(M: FloatArray) -> float:
 
 def check_controllable(A: FloatArray, B: FloatArray) -> None:
     """A2.3: raise unless (A, B) is controllable (rank of python-control's ``ctrb``)."""
+    import control  # lazily: python-control pulls in scipy.signal and matplotlib (~1 s of imports)
+
     W = np.asarray(control.ctrb(A, B))
     r = int(np.linalg.matrix_rank(W, tol=_rank_tol(W)))
     if r < A.shape[0]:
@@ -73,6 +74,8 @@ def check_controllable(A: FloatArray, B: FloatArray) -> None:
 
 def check_observable(A: FloatArray, C: FloatArray) -> None:
     """A2.5: raise unless (C, A) is observable (rank of python-control's ``obsv``)."""
+    import control  # lazily: python-control pulls in scipy.signal and matplotlib (~1 s of imports)
+
     W = np.asarray(control.obsv(A, C))
     r = int(np.linalg.matrix_rank(W, tol=_rank_tol(W)))
     if r < A.shape[0]:
@@ -355,6 +358,8 @@ def observer_procedure(
     T
         T_o of x = T_o x′ (identity if omitted).
     """
+    import control  # lazily: python-control pulls in scipy.signal and matplotlib (~1 s of imports)
+
     Am = as_square("A", A)
     n = Am.shape[0]
     Cm = as_matrix("C", C, cols=n)
@@ -391,6 +396,8 @@ def controller_procedure(
 
     The resulting control for the original system is u = −Kx (or −Kx̂, (2.37)).
     """
+    import control  # lazily: python-control pulls in scipy.signal and matplotlib (~1 s of imports)
+
     Am = as_square("A", A)
     n = Am.shape[0]
     Bm = as_matrix("B", B, rows=n)

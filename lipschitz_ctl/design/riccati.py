@@ -12,14 +12,21 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import NDArray
 
 from ..errors import NumericalError, ValidationError
 from ..validation import as_square, as_symmetric, symmetrize
+
+
+def _sla() -> Any:
+    """``scipy.linalg``, imported on first use (it costs ~0.2-0.4 s of imports, e.g. in a replay that only
+    looks the scenario up)."""
+    import scipy.linalg
+
+    return scipy.linalg
 
 FloatArray = NDArray[np.float64]
 
@@ -43,7 +50,7 @@ def is_hyperbolic(H: FloatArray, *, rtol: float = 1e-9) -> bool:
     diagonal similarity (eigenvalues are computed to about ``eps * ||H_b||``).
     """
     Hs = as_square("H", H)
-    Hb = sla.matrix_balance(Hs, permute=False)[0]
+    Hb = _sla().matrix_balance(Hs, permute=False)[0]
     return imaginary_axis_distance(Hs) > rtol * float(np.linalg.norm(Hb, 1))
 
 
@@ -75,7 +82,7 @@ def solve_lyapunov(A: FloatArray, Q: FloatArray) -> FloatArray:
         raise NumericalError(
             f"Lyapunov equation is singular: A has eigenvalues λi + λj = 0 (min |λi + λj| = {gap:.3g})"
         )
-    P = sla.solve_continuous_lyapunov(A.T, -Q)
+    P = _sla().solve_continuous_lyapunov(A.T, -Q)
     if np.allclose(Q, Q.T, rtol=0, atol=1e-12 * max(1.0, float(np.linalg.norm(Q)))):
         P = symmetrize(P)
     res = float(np.linalg.norm(A.T @ P + P @ A + Q))
@@ -154,7 +161,7 @@ def symplectic_scaling(A: FloatArray, R: FloatArray, Q: FloatArray) -> FloatArra
         d = 2.0**log_d
         M = np.abs(hamiltonian(A * (d[:, None] / d[None, :]), R * np.outer(d, d), Q / np.outer(d, d)))
         np.fill_diagonal(M, 0.0)
-        _, (t, _) = sla.matrix_balance(M, permute=False, separate=True)
+        _, (t, _) = _sla().matrix_balance(M, permute=False, separate=True)
         step = np.round((np.log2(t[:n]) - np.log2(t[n:])) / 2)
         if not np.any(step):
             break
@@ -222,7 +229,7 @@ def newton_refine(
         # residual test below rejects it, so the warning says nothing the caller needs.
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            D = sla.solve_continuous_lyapunov((A + R @ P).T, -F)
+            D = _sla().solve_continuous_lyapunov((A + R @ P).T, -F)
         if not np.all(np.isfinite(D)):
             break
         D = symmetrize(D)
@@ -328,7 +335,7 @@ def solve_are_details(
     Hb = hamiltonian(Ab, Rb, Qb)
     normH = max(float(np.linalg.norm(Hb, 1)), np.finfo(float).tiny)
     try:
-        T, Z, sdim = sla.schur(Hb, output="real", sort="lhp" if stabilizing else "rhp")
+        T, Z, sdim = _sla().schur(Hb, output="real", sort="lhp" if stabilizing else "rhp")
     except np.linalg.LinAlgError as exc:  # reordering moved an eigenvalue across the axis (xTRSEN info n+2)
         eig = np.linalg.eigvals(Hb)
         k = int(np.argmin(np.abs(eig.real)))

@@ -44,7 +44,6 @@ from ..errors import ConfigError, ValidationError
 from ..models import example_4_2 as ex42
 from ..models.lugre_link import LuGreLink
 from ..validation import as_vector
-from . import plotting
 from .base import Comparison, Scenario, ScenarioResult
 
 FloatArray = NDArray[np.float64]
@@ -267,6 +266,8 @@ def example_4_2_result(cfg: Mapping[str, Any], ctl: AdaptiveObserverController, 
 def _figures_4_2(
     out: Path, tr: ClosedLoopTrace, Z: FloatArray, ctl: AdaptiveObserverController, V: FloatArray
 ) -> list[Path]:
+    from . import plotting  # lazily: matplotlib costs ~0.5 s of imports
+
     p = ctl.form.system.p
     comps = ctl.form.components
     obs = ctl.form.observed
@@ -526,6 +527,8 @@ def _figures_lugre(
     out: Path, tr: ClosedLoopTrace, xd: FloatArray, e: FloatArray, Z: FloatArray,
     ctl: AdaptiveObserverController, noise: Mapping[str, ClosedLoopTrace],
 ) -> list[Path]:
+    from . import plotting  # lazily: matplotlib costs ~0.5 s of imports
+
     p = ctl.form.system.p
     comps = ctl.form.components
     figs = [
