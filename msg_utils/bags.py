@@ -466,9 +466,9 @@ _OP_CHUNK, _OP_MESSAGE_INDEX, _OP_MESSAGE = 0x06, 0x07, 0x05
 _MSG_HEAD = 1 + 8 + 2 + 4 + 8 + 8
 
 
-def _u64(buf: NDArray[np.uint8], at: NDArray[np.int64], skip: int) -> NDArray[np.uint64]:
-    """The little-endian uint64 at byte ``at + skip`` of ``buf``, for every ``at``."""
-    return np.ascontiguousarray(buf[at[:, None] + (skip + np.arange(8))]).view("<u8")[:, 0]
+def _u64(words: NDArray[np.uint8], at: NDArray[np.int64], skip: int) -> NDArray[np.uint64]:
+    """The little-endian uint64 at byte ``at + skip`` of the buffer whose 8-byte windows are ``words``."""
+    return words[at + skip].view("<u8")[:, 0]
 
 
 def _metadata(bagdir: Path) -> tuple[Path, dict[str, int], dict[str, str]]:
@@ -525,7 +525,10 @@ def _read_indexed(path: Path, topics: Sequence[str] | None) -> BagTopics:
     channels = {cid: ch for cid, ch in summary.channels.items() if topics is None or ch.topic in topics}
     if any(ch.message_encoding != "cdr" for ch in channels.values()):
         raise _NotIndexed("not CDR")
+    from numpy.lib.stride_tricks import sliding_window_view
+
     buf = np.frombuffer(data, dtype=np.uint8)
+    words = sliding_window_view(buf, 8)  # row i: bytes i .. i + 7 (a view; rows taken are copied contiguous)
     parts: dict[str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]] = {}
     for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
         start = ci.chunk_start_offset
@@ -567,11 +570,12 @@ def _read_indexed(path: Path, topics: Sequence[str] | None) -> BagTopics:
         order = np.lexsort((rec, log_time))  # rosbags: by log time, then by position in the file
         log_time, rec, chunk_end = log_time[order], rec[order], chunk_end[order]
         cids = np.array([cid for cid, ch in channels.items() if ch.topic == topic], dtype=np.int64)
-        length = _u64(buf, rec, 1).astype(np.int64)
+        length = _u64(words, rec, 1).astype(np.int64)
         chan = buf[rec + 9].astype(np.int64) | (buf[rec + 10].astype(np.int64) << 8)
         ends = rec + 9 + length
+        known = chan == cids[0] if cids.size == 1 else np.isin(chan, cids)
         if not (np.all(buf[rec] == _OP_MESSAGE) and np.all(length >= _MSG_HEAD - 9) and np.all(ends <= chunk_end)
-                and np.all(np.isin(chan, cids)) and np.array_equal(_u64(buf, rec, 15).astype(np.int64), log_time)):
+                and np.all(known) and np.array_equal(_u64(words, rec, 15).astype(np.int64), log_time)):
             raise _NotIndexed(f"message records of {topic} disagree with the index")
         out[topic] = TopicMessages(topic, types.get(topic, ""), log_time,
                                    MessageBlock(data, rec + _MSG_HEAD, length - (_MSG_HEAD - 9)), rec)
