@@ -79,6 +79,36 @@ def test_bad_effort_is_refused_before_anything_changes(arm_cfg):
     assert d.read().truth == before and d.applied.tolist() == [1.0, 2.0]
 
 
+def test_list_writes_and_flat_truth_equal_the_array_path_bit_for_bit(arm_cfg):
+    """The per-tick fast paths (a list effort; ``ArmSimulator.truth_flat``) against the numpy paths:
+    two drivers fed the same random efforts (saturating, signed zeros, integers) through 2,000 ticks,
+    one as lists and one as arrays, stay identical in applied effort, readings and truth."""
+    from lipschitz_ctl.drivers.megatorque import flatten_truth
+
+    rng = np.random.default_rng(5)
+    fast, ref = arm(arm_cfg), arm(arm_cfg)
+    for d in (fast, ref):
+        d.configure()
+        d.activate()
+    for k in range(2000):
+        e = (rng.normal(size=2) * [300.0, 50.0]).tolist()
+        if k % 97 == 0:
+            e = [-0.0, 0.0]
+        if k % 89 == 0:
+            e = [int(rng.integers(-500, 500)), int(rng.integers(-60, 60))]
+        a = fast.write(list(e))
+        b = ref.write(np.asarray(e, dtype=float))
+        assert a.tolist() == b.tolist() and [math.copysign(1, v) for v in a] == [math.copysign(1, v) for v in b]
+        ra, rb = fast.read(), ref.read()
+        assert ra.position.tolist() == rb.position.tolist() and ra.velocity.tolist() == rb.velocity.tolist()
+        assert ra.effort.tolist() == rb.effort.tolist()
+        assert list(ra.truth.items()) == list(flatten_truth(fast.sim.truth()).items()) == list(rb.truth.items())
+    with pytest.raises(ValidationError, match=r"effort holds NaN/Inf: \[1.0, inf\]"):
+        fast.write([1, math.inf])
+    with pytest.raises(ValidationError, match=r"effort holds NaN/Inf: \[1.0, inf\]"):
+        ref.write(np.asarray([1, math.inf]))
+
+
 def test_velocity_trip_latches_until_explicit_reset(arm_cfg):
     d = arm(arm_cfg)
     d.configure()

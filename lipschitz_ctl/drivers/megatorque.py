@@ -29,7 +29,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import ValidationError
-from .base import FloatArray, JointLimits, JointReading, LifecycleDriver
+from .base import DriverState, FloatArray, JointLimits, JointReading, LifecycleDriver
 
 #: Rated torques of the base and elbow motors [N·m] (Sec. 5.2.3).
 RATED_TORQUE = (240.0, 40.0)
@@ -120,10 +120,12 @@ class SimulatedMegatorque(LifecycleDriver):
         q, qd = self.sim.measure()
         q = np.asarray(q, dtype=float).reshape(-1)
         qd = np.asarray(qd, dtype=float).reshape(-1)
-        truth = flatten_truth(self.sim.truth())
-        over = np.abs(qd) > self.velocity_trip
-        if np.any(over) and self.state.value == "active":
-            j = int(np.argmax(np.abs(qd)))
+        flat = getattr(self.sim, "truth_flat", None)  # ArmSimulator: the flat dict without arrays (same values)
+        truth = flat() if flat is not None else flatten_truth(self.sim.truth())
+        speeds = [abs(v) for v in qd.tolist()]
+        trip = self.velocity_trip
+        if any(v > trip for v in speeds) and self.state is DriverState.ACTIVE:
+            j = speeds.index(max(speeds))  # the first of the fastest joints, as numpy's argmax
             self.trip(
                 f"velocity trip: |q̇_{self.joint_names[j]}| = {abs(qd[j]):.3f} rad/s > "
                 f"{self.velocity_trip:.3f} rad/s (3 rev/s); drive disabled until reset"

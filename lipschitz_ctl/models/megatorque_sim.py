@@ -195,6 +195,21 @@ class ArmSimulator:
         """What the drives report: (quantized positions [rad], drive velocities [rad/s])."""
         return np.array(self._qm), np.array(self._vd)
 
+    def truth_flat(self) -> dict[str, float]:
+        """:meth:`truth` flattened as the driver publishes it (``q[0]``, ``q[1]``, ``qd[0]``, …, ``I``, ``d``),
+        built from the floats directly: equal, key for key and bit for bit, to
+        ``flatten_truth(self.truth())`` (tested), without three 2-element arrays per sample."""
+        q1, q2, v1, v2 = self._x
+        tau1, tau2 = self._tau
+        return {
+            "t": float(self.t),
+            "q[0]": float(q1), "q[1]": float(q2),
+            "qd[0]": float(v1), "qd[1]": float(v2),
+            "tau_applied[0]": float(tau1), "tau_applied[1]": float(tau2),
+            "I": float(base_link_inertia(self.params, q2)),
+            "d": float(base_link_disturbance(self.params, q2, v1, v2, tau2)),
+        }
+
     def truth(self) -> dict[str, Any]:
         """The true state and base-link quantities for comparison.
 

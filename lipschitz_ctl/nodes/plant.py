@@ -260,6 +260,10 @@ class PlantNode(SuiteNode, LifecycleNode):
         """The managed node's state label (``unconfigured``, ``inactive``, ``active``, ``finalized``)."""
         return str(self._state_machine.current_state[1])
 
+    def inputs_flowing(self) -> bool:
+        """The run is on (started, not finished)."""
+        return self.loop.started and not self.loop.finished
+
     def _command_publisher_count(self) -> int:
         # the graph's count, and the subscription's matched writers: DDS matches a writer before its
         # first sample is delivered, while the graph cache is updated by another thread (measured:

@@ -15,6 +15,7 @@ hold a killed graph's participants). Reports are re-sent whenever a count change
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,15 +24,24 @@ from msg_utils.topics import MATCHES, TOPIC_TYPES
 
 #: Period of the check of the node's own subscriptions [s] (steady clock).
 CHECK_PERIOD_S = 0.02
+#: ... while the node's per-tick inputs are flowing (a run is on; nobody waits for a handshake, and
+#: the check costs ~60 µs with its graph queries: 1.4 % of a core for five nodes at 50 Hz, measured).
+#: Within one such period of the inputs stopping (a plant restart) the fast checks resume — well
+#: before a restarted plant process can wait for the reports.
+RUNNING_CHECK_PERIOD_S = 0.25
 #: A report is also re-sent this often when nothing changed [s]: the latched copy alone was measured to
 #: miss a plant in another network namespace (2 of 3 runs) — a repeat costs nothing.
 REPEAT_S = 0.5
 
 
 class MatchReporter:
-    """Publishes ``node``'s matched-publisher count of every input topic whenever one changes."""
+    """Publishes ``node``'s matched-publisher count of every input topic whenever one changes.
 
-    def __init__(self, node: Any) -> None:
+    ``running`` (optional) tells whether the node's per-tick inputs are flowing; while they are, the
+    check runs every :data:`RUNNING_CHECK_PERIOD_S` instead of every :data:`CHECK_PERIOD_S`.
+    """
+
+    def __init__(self, node: Any, running: Callable[[], bool] | None = None) -> None:
         from diagnostic_msgs.msg import DiagnosticStatus
         from rclpy.clock import Clock, ClockType
 
@@ -39,6 +49,9 @@ class MatchReporter:
         self.pub = node.create_publisher(DiagnosticStatus, MATCHES, latched_profile())
         self.last: dict[str, int] | None = None
         self._sent_at = -1e9
+        self.running = running
+        self.checks = 0
+        self._slow = False
         self.timer = node.create_timer(CHECK_PERIOD_S, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def counts(self) -> dict[str, int]:
@@ -59,6 +72,12 @@ class MatchReporter:
 
         from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
+        self.checks += 1
+        if self.running is not None:
+            slow = bool(self.running())
+            if slow != self._slow:
+                self._slow = slow
+                self.timer.timer_period_ns = int(1e9 * (RUNNING_CHECK_PERIOD_S if slow else CHECK_PERIOD_S))
         now = self.counts()
         t = time.monotonic()
         if now == self.last and t - self._sent_at < REPEAT_S:

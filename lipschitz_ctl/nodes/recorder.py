@@ -32,7 +32,7 @@ from msg_utils.bags import BagWriter
 from msg_utils.qos import RECORDER_DEPTH, topic_qos
 from msg_utils.topics import TOPIC_TYPES, message_class
 
-from .common import ParamSpec, declare_validated, in_range, one_of
+from .common import ParamSpec, declare_validated, in_range, nanoseconds_reader, one_of
 from .readiness import MatchReporter
 
 #: Where the recorder reports how many messages of each topic it has written (not recorded itself):
@@ -101,7 +101,8 @@ class RecorderNode(Node):
             self.create_subscription(message_class(types[t]), t, self._writer_for(t), qos[t], raw=True)
             for t in wanted
         ]
-        self.matches = MatchReporter(self)  # the plant's start-up waits for this (start_nodes)
+        self._written_at_check = 0
+        self.matches = MatchReporter(self, running=self._recording)  # the plant's start-up waits for this
         from diagnostic_msgs.msg import DiagnosticStatus
 
         from msg_utils.qos import latched_profile
@@ -114,14 +115,21 @@ class RecorderNode(Node):
         self.get_logger().info(f"recording {len(wanted)} topics to {self.path}")
 
     def _writer_for(self, topic: str) -> Any:
-        clock = self.get_clock()
+        now_ns = nanoseconds_reader(self.get_clock())
         write = self.writer.write
 
         def cb(data: bytes) -> None:
             if self.writer.is_open:
-                write(topic, clock.now().nanoseconds, data)
+                write(topic, now_ns(), data)
 
         return cb
+
+    def _recording(self) -> bool:
+        """Messages were written since the previous handshake check (a run is being recorded)."""
+        total = sum(self.writer.counts.values())
+        busy = total != self._written_at_check
+        self._written_at_check = total
+        return busy
 
     def _flush_due(self) -> None:
         if self.writer.is_open:

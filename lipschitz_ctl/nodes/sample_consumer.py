@@ -23,6 +23,10 @@ from ..runtime.origin import OriginTracker
 from .common import ParamSpec, one_of, string_list
 from .suite_node import SuiteNode, steady_now
 
+#: Inputs count as flowing (the start-up handshake's checks slow down) while the last joint state is
+#: younger than this [s] (steady clock).
+FLOWING_S = 0.1
+
 #: Parameters for a robot that is not this suite's plant (e.g. a ros2_control robot, see the README).
 ROBOT_PARAMS = (
     ParamSpec("joint_names", [], "names of the scenario's joints in /joint_states, in the scenario's order "
@@ -122,6 +126,11 @@ class SampleConsumer(SuiteNode, metaclass=ABCMeta):
     def samples(self) -> int:
         """Samples handed to :meth:`on_sample`."""
         return self.gate.admitted
+
+    def inputs_flowing(self) -> bool:
+        """A joint state arrived within the last :data:`FLOWING_S` (steady clock)."""
+        last = self.received.last_event
+        return last is not None and steady_now() - last < FLOWING_S
 
     def _on_origin(self, msg: Any) -> None:
         if self.origin.update(stamp_to_sec(msg.stamp), str(msg.frame_id)):

@@ -29,6 +29,7 @@ from .common import (
     ParamSpec,
     declare_validated,
     in_range,
+    nanoseconds_reader,
     one_of,
 )
 from .readiness import MatchReporter
@@ -104,7 +105,12 @@ class SuiteNode(Node):
             self, self.health_values, self.health_status, period_s=float(self.p["diagnostics_period_s"]),
             qos=topic_qos(DIAGNOSTICS, self.mode),
         )
-        self.matches = MatchReporter(self)
+        self.matches = MatchReporter(self, running=self.inputs_flowing)
+        self._now_ns = nanoseconds_reader(self.get_clock())
+
+    def inputs_flowing(self) -> bool:
+        """Whether the node's per-tick inputs are arriving (a run is on); subclasses say how they know."""
+        return False
 
     def qos(self, topic: str) -> Any:
         """The QoS of ``topic`` in this run's mode."""
@@ -116,7 +122,7 @@ class SuiteNode(Node):
 
     def clock_now(self) -> float:
         """The node clock [s] (sim time in lockstep)."""
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self._now_ns() * 1e-9
 
     def input_gate(self, topic: str) -> InputGate:
         """An :class:`InputGate` for a per-tick input: future bound always, age bound in real time only,

@@ -285,7 +285,7 @@ class PlantLoop:
         if why is not None:
             return Verdict(why, self.policy.detail)
         if self.cfg.lockstep and self.policy.fresh_pending:
-            return Verdict(None, "", self.advance(wall))
+            return Verdict(None, "", self.advance(wall, publishers_checked=True))
         return Verdict(None)
 
     def check_publishers(self) -> None:
@@ -317,8 +317,9 @@ class PlantLoop:
             self.overspeed_cuts += 1
         return out
 
-    def _apply(self) -> list[float]:
-        self.check_publishers()  # once more at the tick: a command accepted in the discovery race is dropped
+    def _apply(self, publishers_checked: bool = False) -> list[float]:
+        if not publishers_checked:  # once more at the tick: a command accepted in the discovery race is dropped
+            self.check_publishers()
         effort, kind = self.policy.effort()
         effort = self._guarded(effort)
         if self.keep_log:
@@ -326,8 +327,8 @@ class PlantLoop:
         self.driver.write(effort)
         return effort
 
-    def _apply_and_read(self) -> JointReading:
-        self._apply()
+    def _apply_and_read(self, publishers_checked: bool = False) -> JointReading:
+        self._apply(publishers_checked)
         self.k += 1
         reading = self.driver.read()
         fault = self.driver.fault
@@ -346,14 +347,18 @@ class PlantLoop:
         self.stop()
 
     # --------------------------------------------------------------------------- lockstep
-    def advance(self, wall: float) -> Sample | None:
-        """Lockstep: integrate one period and return the next sample (None once the run is over)."""
+    def advance(self, wall: float, *, publishers_checked: bool = False) -> Sample | None:
+        """Lockstep: integrate one period and return the next sample (None once the run is over).
+
+        ``publishers_checked``: the command topic's publishers were judged in this same call (the fresh
+        command's :meth:`on_command`), so the tick's own check is skipped.
+        """
         if self.finished:
             return None
         if self.done:
             self._finish()
             return None
-        sample = self._sample(self._apply_and_read(), clock=0.0)
+        sample = self._sample(self._apply_and_read(publishers_checked), clock=0.0)
         self._wait_since = wall
         return sample
 
