@@ -197,6 +197,7 @@ class PlantNode(SuiteNode, LifecycleNode):
         self.sub_cmd: Any = None
         self.sub_matches: Any = None
         self._graph_timer: Any = None
+        self._graph_publishers = 0  # publishers of the command topic in the graph, as of the last check
         self.loop = self._new_loop()
         self.epoch = new_epoch(self.scenario)
         from rclpy.task import Future
@@ -265,12 +266,15 @@ class PlantNode(SuiteNode, LifecycleNode):
         return self.loop.started and not self.loop.finished
 
     def _command_publisher_count(self) -> int:
-        # the graph's count, and the subscription's matched writers: DDS matches a writer before its
-        # first sample is delivered, while the graph cache is updated by another thread (measured:
-        # one spoofed command got in on the graph count alone)
+        # The subscription's matched writers, now: DDS matches a writer before its first sample is
+        # delivered, so a second publisher is seen from its first command (the graph cache is updated by
+        # another thread: one spoofed command got in on the graph count alone, measured). And the
+        # graph's count as of the last periodic check (graph_check_period_s): a publisher that never
+        # matches (incompatible QoS) is still reported, and querying the graph on every command cost
+        # 14 µs of a lockstep cycle (measured) for what only changes with discovery.
         if self.sub_cmd is None:
             return self.count_publishers(JOINT_COMMANDS)
-        return max(self.count_publishers(JOINT_COMMANDS), self.sub_cmd.get_publisher_count())
+        return max(self._graph_publishers, self.sub_cmd.get_publisher_count())
 
     def _on_loop_event(self, level: str, message: str) -> None:
         # one call site per severity: rclpy's logger refuses a call site whose severity changes
@@ -472,6 +476,7 @@ class PlantNode(SuiteNode, LifecycleNode):
         if self._start_timer is not None:
             self._start_timer.cancel()
             self._start_timer = None
+        self._graph_publishers = self.count_publishers(JOINT_COMMANDS)
         if self.lockstep:
             self._publish(self.loop.start(time.perf_counter()))
             self._lock_timer = self.create_timer(
@@ -541,6 +546,7 @@ class PlantNode(SuiteNode, LifecycleNode):
 
     def _check_publishers(self) -> None:
         """A second publisher on the command topic: ERROR, and refuse commands while it persists (if set)."""
+        self._graph_publishers = self.count_publishers(JOINT_COMMANDS)
         self.loop.check_publishers()
 
     # --------------------------------------------------------------------- ticking
