@@ -579,10 +579,12 @@ def _read_indexed(path: Path, topics: Sequence[str] | None) -> BagTopics:
     import io
     import zlib
 
-    from mcap.reader import SeekingReader
-
     if not path.exists():
         raise _NotIndexed("missing")
+    try:
+        from mcap.reader import SeekingReader
+    except ImportError as exc:  # rosbags alone still reads the bag (or says what is missing)
+        raise _NotIndexed("mcap is not installed") from exc
     bagdir = path.parent if path.is_file() else path
     mcap_path, bag_counts, types = _metadata(bagdir)
     data = mcap_path.read_bytes()
