@@ -191,7 +191,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         check_run_length(scenario.name, cfg, args.seconds)
     with activity(f"run {scenario.name} over ROS 2 ({args.mode})"), _naming_changes(args):
         bag = None if args.recorder == "off" else args.bag
-        recorder = "process" if args.recorder == "process" else "inprocess"
+        recorder = "inprocess" if args.recorder == "off" else args.recorder
         result = run_scenario(scenario.name, cfg, out, mode=args.mode, seconds=args.seconds, bag_dir=bag,
                               recorder=recorder)
     finish_result(scenario.name, result, out, as_json=args.json)
@@ -245,9 +245,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lockstep (deterministic, plant owns /clock) or realtime (wall clock)")
     p.add_argument("--seconds", type=float, default=None, help="simulated/run time [s]")
     p.add_argument("--bag", type=Path, default=Path("bags"), help="directory for the MCAP bag")
-    p.add_argument("--recorder", choices=["inprocess", "process", "off"], default="inprocess",
-                   help="record in the loop's process (default), in its own process (the colcon recorder "
-                   "executable, as `ros2 bag record`), or not at all")
+    p.add_argument("--recorder", choices=["inprocess", "dds", "process", "off"], default="inprocess",
+                   help="record in the loop's process what its nodes publish (default: intra-process, ~2 us per "
+                   "message), in the loop's process over DDS (also other processes' publishers), in its own "
+                   "process (the colcon recorder executable, as `ros2 bag record`), or not at all")
     p.set_defaults(func=cmd_run)
 
     import importlib

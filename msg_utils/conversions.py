@@ -254,6 +254,7 @@ CDR_LE_HEADER = b"\x00\x01\x00\x00"
 _HDR = len(CDR_LE_HEADER)
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
+_STAMP_BE = struct.Struct(">iI")
 
 
 def _pad(n: int, align: int) -> int:
@@ -279,6 +280,21 @@ def _cdr_doubles(out: bytearray, values: Sequence[float]) -> None:
 def stamp_cdr(sec: int, nanosec: int) -> bytes:
     """The CDR bytes of a message that is one ``builtin_interfaces/Time`` (``rosgraph_msgs/Clock``)."""
     return CDR_LE_HEADER + _STAMP.pack(sec, nanosec)
+
+
+def read_stamp_cdr(data: bytes) -> int:
+    """The time [ns] of a message that is one ``builtin_interfaces/Time`` (``rosgraph_msgs/Clock``), from
+    its CDR bytes (either byte order).
+
+    Raises
+    ------
+    MalformedMessageError
+        If ``data`` is not 4 header bytes + 8 stamp bytes.
+    """
+    if len(data) < _HDR + _STAMP.size:
+        raise MalformedMessageError(f"a Time message needs {_HDR + _STAMP.size} CDR bytes, got {len(data)}")
+    sec, nanosec = (_STAMP if data[1] == 1 else _STAMP_BE).unpack_from(data, _HDR)
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 @lru_cache(maxsize=64)

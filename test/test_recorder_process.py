@@ -59,5 +59,5 @@ def test_process_recorder_bag_equals_the_in_process_bag(tmp_path):
 
 def test_unknown_recorder_choice_is_refused():
     cfg = load_scenario_config("megatorque")
-    with pytest.raises(HarnessError, match=r"recorder must be one of \['inprocess', 'process'\], got 'thread'"):
+    with pytest.raises(HarnessError, match=r"recorder must be one of \['inprocess', 'dds', 'process'\], got 'thread'"):
         Loop("megatorque", cfg, LoopOptions(recorder="thread"))

@@ -56,11 +56,11 @@ def run_scenario(
     ``rate_hz``, ``tick_interval_p99_ms``, ``latency_p50_ms``, ``latency_p99_ms``,
     ``latency_max_ms``, ``missed_ticks`` and ``bag``. Without ``seconds``: the runtime's
     ``default_seconds``. ``recorder``:
-    ``inprocess`` (on the loop's executor) or ``process`` (the colcon ``recorder`` executable beside
-    it, :attr:`LoopOptions.recorder`).
+    ``inprocess`` (on the loop's executor, intra-process), ``dds`` (on the loop's executor, subscribing
+    over DDS) or ``process`` (the colcon ``recorder`` executable beside it, :attr:`LoopOptions.recorder`).
     """
     if name in DECENTRALIZED_RUNS:  # one controller node per subsystem: its own loop (harness/large_scale.py)
-        if recorder != "inprocess" and bag_dir is not None:
+        if recorder not in ("inprocess", "dds") and bag_dir is not None:
             raise HarnessError(f"scenario {name!r}: recorder {recorder!r} is not wired for the decentralized "
                                "runs (their own loop records in-process); use recorder 'inprocess'")
         from .large_scale import run_large_scale

@@ -26,11 +26,12 @@ from ..nodes.observer import ObserverNode
 from ..nodes.plant import PlantNode
 from ..nodes.recorder import RecorderNode, default_bag_name
 from ..runtime.registry import get_runtime
+from .intra_recorder import IntraProcessTap
 from .params import as_overrides, node_parameters
 from .ros_env import ros_context
 
-#: Where the recorder runs (:attr:`LoopOptions.recorder`).
-RECORDER_CHOICES = ("inprocess", "process")
+#: Where the recorder runs and how it gets the messages (:attr:`LoopOptions.recorder`).
+RECORDER_CHOICES = ("inprocess", "dds", "process")
 
 
 class HarnessError(LipschitzCtlError):
@@ -88,7 +89,10 @@ class LoopOptions:
     match_timeout_s: float = 15.0
     #: The in-process logs keep the last this-many seconds of the run (bounded memory in long runs).
     log_window_s: float = 600.0
-    #: ``inprocess``: the recorder node on the loop's executor; ``process``: the colcon ``recorder``
+    #: ``inprocess``: the recorder node on the loop's executor, fed by the nodes' publishers
+    #: (intra-process, :mod:`~lipschitz_ctl.harness.intra_recorder`: records this process's publishers);
+    #: ``dds``: the same node subscribing to every topic over DDS (also records other processes'
+    #: publishers; ~110-130 µs more per lockstep cycle); ``process``: the colcon ``recorder``
     #: executable as its own process (:class:`~lipschitz_ctl.harness.recorder_process.RecorderProcess`).
     recorder: str = "inprocess"
 
@@ -117,6 +121,7 @@ class Loop:
         self.context: Any = None
         self.executor: Any = None
         self.bag: Path | None = None
+        self.tap: IntraProcessTap | None = None
         self.wall_s = 0.0
         self._diagnostics_before_recorder = 0
 
@@ -171,10 +176,19 @@ class Loop:
                         context=self.context, mode=self.opts.mode, bag_dir=self.opts.bag_dir, bag_name=name,
                         params=dict(self.opts.node_overrides.get("recorder", {})),
                     )
-                else:
+                elif self.opts.recorder == "dds":
                     self.nodes["recorder"] = RecorderNode(
                         context=self.context, parameter_overrides=self._params("recorder", rec_params)
                     )
+                else:  # intra-process: its log times come from the /clock it records, not from a TimeSource
+                    params = self._params("recorder", {**rec_params, "use_sim_time": False})
+                    rec = RecorderNode(context=self.context, intra_process=True, sim_time=lock,
+                                       parameter_overrides=params)
+                    self.nodes["recorder"] = rec
+                    self.tap = IntraProcessTap(rec)
+                    for name, node in self.nodes.items():
+                        if name != "recorder":
+                            self.tap.attach(node)
                 self.bag = self.nodes["recorder"].path
             self.executor = EventsExecutor(context=self.context)
             for node in self.nodes.values():
@@ -209,6 +223,9 @@ class Loop:
         rec = self.nodes.get("recorder")
         if rec is not None:
             rec.close()
+        if self.tap is not None:
+            self.tap.detach()
+            self.tap = None
         wind_down_error: HarnessError | None = None
         try:
             self._wind_down()
@@ -244,7 +261,7 @@ class Loop:
 
     def expected_matches(self) -> list[tuple[str, Any, int]]:
         """(label, publisher, number of subscribers it must see) for every link of the topology."""
-        rec = 1 if "recorder" in self.nodes else 0
+        rec = 1 if "recorder" in self.nodes and self.tap is None else 0  # intra-process: nothing to match
         n = self.nodes
         # observer, estimator, controller, recorder
         state_subs = (1 if "observer" in n else 0) + (1 if "estimator" in n else 0) + 1 + rec

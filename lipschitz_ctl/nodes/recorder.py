@@ -9,6 +9,19 @@ offer in the run's mode, and writes each message stamped with the node clock
 (when they changed, at most every :data:`COUNTS_PERIOD_S`) on :data:`COUNTS_TOPIC`, so a run whose
 recorder is its own process knows when the bag is complete.
 
+Intra-process recording (``intra_process=True``, what the in-process harness uses): the recorder
+subscribes to nothing; the nodes of its process hand it what they publish, the same CDR bytes
+(:class:`lipschitz_ctl.harness.intra_recorder.IntraProcessTap`, the analogue of rclcpp's
+intra-process delivery to rosbag2's composable recorder). A message then costs the loop ~2 µs
+instead of a DDS delivery, an executor take and a Python callback (~20 µs each, six per tick,
+measured). Log times are the node clock at publication — in lockstep (``sim_time=True``) the stamp
+of the latest ``/clock`` published (0 before the first), as the subscribing recorder's sim-time clock
+gives. Publishers in *other* processes on a recorded topic are not recorded: the recorder compares
+the graph's publisher count with its process's own every :data:`EXTERNAL_CHECK_S`, logs a warning
+and counts them (:attr:`RecorderNode.unrecorded_publishers`); ``--recorder dds`` or ``process``
+records them. A write that fails (disk full) is counted and logged once; it never reaches the
+publishing node.
+
 A recorder that is killed (SIGKILL, OOM killer, crash) cannot close the bag;
 what it had handed to the OS survives and ``lipschitz-ctl replay --recover``
 reads it. The open MCAP chunk is closed and flushed once it is
@@ -21,16 +34,19 @@ of messages (see :class:`msg_utils.bags.BagWriter`).
 from __future__ import annotations
 
 import datetime as _dt
-from collections.abc import Mapping, Sequence
+import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 
 from msg_utils.bags import BagWriter
+from msg_utils.conversions import read_stamp_cdr
 from msg_utils.qos import RECORDER_DEPTH, topic_qos
-from msg_utils.topics import TOPIC_TYPES, message_class
+from msg_utils.topics import CLOCK, TOPIC_TYPES, message_class
 
 from .common import ParamSpec, declare_validated, in_range, nanoseconds_reader, one_of
 from .readiness import MatchReporter
@@ -40,6 +56,9 @@ from .readiness import MatchReporter
 COUNTS_TOPIC = "/lipschitz_ctl/recorder_counts"
 #: Shortest interval between two count reports [s] (a report costs ~0.5 ms; 10 µs per 2-ms tick at 20 Hz).
 COUNTS_PERIOD_S = 0.25
+
+#: Intra-process recording: how often publishers of recorded topics in other processes are looked for [s].
+EXTERNAL_CHECK_S = 1.0
 
 #: Longest chunk_flush_s accepted [s] (a longer one would make a killed recorder lose minutes).
 MAX_CHUNK_FLUSH_S = 60.0
@@ -72,10 +91,13 @@ class RecorderNode(Node):
     """Records raw messages of the configured topics into a new bag."""
 
     def __init__(self, *, node_name: str = "recorder", topics: Sequence[str] | None = None,
-                 topic_types: Mapping[str, str] | None = None, **kwargs: Any) -> None:
+                 topic_types: Mapping[str, str] | None = None, intra_process: bool = False,
+                 sim_time: bool = False, **kwargs: Any) -> None:
         """``topic_types`` (topic -> message type) replaces the suite's table (e.g. a decentralized run's
         per-subsystem topics); ``topics`` selects among it (default: the ``topics`` parameter, or every
-        topic of ``topic_types`` when given)."""
+        topic of ``topic_types`` when given). ``intra_process``: no subscriptions, :meth:`record` is fed
+        by the process's publishers (module docstring); ``sim_time``: its log times are then the latest
+        recorded ``/clock``."""
         super().__init__(node_name, **kwargs)
         self.p = declare_validated(self, RECORDER_PARAMS)
         types = dict(topic_types) if topic_types is not None else TOPIC_TYPES
@@ -97,7 +119,17 @@ class RecorderNode(Node):
             self.path, {t: (types[t], qos[t]) for t in wanted},
             chunk_bytes=int(self.p["chunk_bytes"]), chunk_age_s=age,
         ).open()
-        self.subs = [
+        self.topics = tuple(wanted)
+        self.intra_process = bool(intra_process)
+        self._now_ns = nanoseconds_reader(self.get_clock())
+        self._sim_ns: int | None = 0 if (intra_process and sim_time) else None
+        #: Intra-process: number of this process's publishers of a topic (set by the tap).
+        self.local_publishers: Callable[[str], int] = lambda topic: 0
+        #: Intra-process: publishers of a recorded topic outside this process, as last counted.
+        self.unrecorded_publishers: dict[str, int] = {}
+        self.write_errors = 0
+        self._external_checked_at = -1e9
+        self.subs = [] if intra_process else [
             self.create_subscription(message_class(types[t]), t, self._writer_for(t), qos[t], raw=True)
             for t in wanted
         ]
@@ -131,16 +163,52 @@ class RecorderNode(Node):
         self._written_at_check = total
         return busy
 
+    def record(self, topic: str, msg: Any) -> None:
+        """Intra-process: write what a node of this process just published on ``topic`` (CDR bytes, or a
+        message object, serialized here); never raises into the publisher (failures are counted)."""
+        if not self.writer.is_open:
+            return
+        try:
+            data: bytes = bytes(msg) if isinstance(msg, (bytearray, memoryview)) else (
+                msg if isinstance(msg, bytes) else serialize_message(msg))
+            if self._sim_ns is not None and topic == CLOCK:
+                self._sim_ns = read_stamp_cdr(data)
+            self.writer.write(topic, self._sim_ns if self._sim_ns is not None else self._now_ns(), data)
+        except Exception as exc:  # the publishing node must not see the recorder's failure
+            self.write_errors += 1
+            if self.write_errors == 1:
+                self.get_logger().error(f"recording {topic} failed ({type(exc).__name__}: {exc}); "
+                                        "further failures are only counted (write_errors)")
+
+    def check_external_publishers(self) -> dict[str, int]:
+        """Intra-process: publishers of recorded topics that are not in this process (warned once per change)."""
+        out: dict[str, int] = {}
+        for topic in self.topics:
+            extra = self.count_publishers(topic) - self.local_publishers(topic)
+            if extra > 0:
+                out[topic] = extra
+        for topic, n in out.items():
+            if self.unrecorded_publishers.get(topic) != n:
+                self.get_logger().warning(
+                    f"{n} publisher(s) of {topic} outside this process: their messages are not in the bag "
+                    "(intra-process recording records this process's publishers; --recorder dds or process "
+                    "records every publisher)")
+        self.unrecorded_publishers = out
+        return out
+
     def _flush_due(self) -> None:
         if self.writer.is_open:
             self.writer.flush_due()
             self.report_counts()
+            if self.intra_process:
+                now = time.monotonic()
+                if now - self._external_checked_at >= EXTERNAL_CHECK_S:
+                    self._external_checked_at = now
+                    self.check_external_publishers()
 
     def report_counts(self) -> None:
         """Publish the written-message counts on :data:`COUNTS_TOPIC` if they changed (at most every
         :data:`COUNTS_PERIOD_S`, steady clock)."""
-        import time
-
         from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
         counts = self.writer.counts

@@ -1,0 +1,84 @@
+"""Intra-process recording: the nodes of one process hand what they publish to its recorder.
+
+rclpy has no intra-process delivery; every message a node publishes to the in-process recorder
+goes through DDS (delivery into the recorder's reader, an executor take, a Python callback: ~20 µs
+per message, six per lockstep cycle — measured as 110–130 µs of a ~550-µs cycle). rclcpp's answer
+is intra-process communication, which rosbag2's composable recorder uses; this is the same for
+the in-process harness: :class:`IntraProcessTap` wraps each publisher of the attached nodes whose
+topic the recorder records, so that after ``publish(msg)`` has sent ``msg`` over DDS as before,
+the same CDR bytes (or the message object, serialized by the recorder) are written to the bag
+(:meth:`lipschitz_ctl.nodes.recorder.RecorderNode.record`). Publishers created later (the plant
+creates its publishers again when it is configured again) are wrapped too; a node's publishers are
+unwrapped by :meth:`IntraProcessTap.detach`. What other processes publish is not recorded: the
+recorder warns about such publishers (``RecorderNode.check_external_publishers``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from ..errors import ConfigError
+
+__all__ = ["IntraProcessTap"]
+
+
+class IntraProcessTap:
+    """Connects the publishers of in-process nodes to an intra-process :class:`RecorderNode`.
+
+    Parameters
+    ----------
+    recorder
+        A ``RecorderNode(intra_process=True)``; its ``local_publishers`` is set to count the
+        wrapped publishers of each topic.
+    """
+
+    def __init__(self, recorder: Any) -> None:
+        if not getattr(recorder, "intra_process", False):
+            raise ConfigError("IntraProcessTap needs a RecorderNode(intra_process=True) (it subscribes to nothing)")
+        self.recorder = recorder
+        self._topics = frozenset(recorder.topics)
+        self._nodes: list[Any] = []
+        self._wrapped: list[Any] = []
+        recorder.local_publishers = self.local_publishers
+
+    def attach(self, node: Any) -> None:
+        """Record what ``node`` publishes on the recorder's topics, now and from publishers it creates later."""
+        for pub in list(node.publishers):
+            self._wrap(pub)
+        create = node.create_publisher
+
+        def create_publisher(*args: Any, **kwargs: Any) -> Any:
+            pub = create(*args, **kwargs)
+            self._wrap(pub)
+            return pub
+
+        node.create_publisher = create_publisher
+        self._nodes.append(node)
+
+    def detach(self) -> None:
+        """Unwrap every publisher and ``create_publisher`` (idempotent)."""
+        for pub in self._wrapped:
+            pub.__dict__.pop("publish", None)
+        for node in self._nodes:
+            node.__dict__.pop("create_publisher", None)
+        self._wrapped.clear()
+        self._nodes.clear()
+
+    def local_publishers(self, topic: str) -> int:
+        """Publishers of ``topic`` alive in the attached nodes."""
+        return sum(1 for node in self._nodes for pub in node.publishers if pub.topic_name == topic)
+
+    def _wrap(self, pub: Any) -> None:
+        topic = pub.topic_name
+        if topic not in self._topics or "publish" in pub.__dict__:
+            return
+        send: Callable[[Any], None] = pub.publish
+        record = self.recorder.record
+
+        def publish(msg: Any) -> None:
+            send(msg)
+            record(topic, msg)
+
+        pub.publish = publish
+        self._wrapped.append(pub)
