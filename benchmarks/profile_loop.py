@@ -18,7 +18,9 @@ prints µs per tick for every node:
 * **other** — the rest of the callback (dispatch, bookkeeping, logs);
 * **diagnostics** — the ``/diagnostics`` timers, the start-up handshake timers, the sim-time
   ``/clock`` callbacks of the TimeSource;
-* **recorder** — the raw-message callback (receive stamp + MCAP write) and its flush timer.
+* **recorder** — the raw-message callback (receive stamp + MCAP write; ``--recorder dds``), the
+  intra-process ``record`` the publishers call (the default; counted in the publishing node's
+  callback too) and its flush timer.
 
 ``executor`` is the CPU time of the executor's thread no Python callback accounts for: rclpy's C++
 EventsExecutor taking and deserializing messages. The DDS threads' CPU (Fast DDS receive and
@@ -131,6 +133,7 @@ def instrumented(timers: Timers) -> Iterator[None]:
     patch(readiness.MatchReporter, "check", fixed("diagnostics", "start-up handshake timers"))
     patch(TimeSource, "clock_callback", fixed("diagnostics", "sim-time /clock callbacks (TimeSource)"))
     patch(recorder.RecorderNode, "_flush_due", fixed("recorder", "flush timer"))
+    patch(recorder.RecorderNode, "record", fixed("recorder", "intra-process record (in the publishers)"))
     orig_writer_for = recorder.RecorderNode.__dict__["_writer_for"]
     saved.append((recorder.RecorderNode, "_writer_for", orig_writer_for))
 
@@ -171,7 +174,8 @@ def table(t: Timers, ticks: int, wall_s: float, thread_s: float, cpu_s: float) -
         rows.append([node, "  other", (cb - inside) * us, None])
     for (node, part), v in sorted(s.items()):
         if node in ("diagnostics", "recorder"):
-            accounted += v
+            if not part.startswith("intra-process"):  # runs inside the publishers' callbacks: counted there
+                accounted += v
             rows.append([node, part, v * us, t.n.get((node, part), 0) / ticks])
     rows.append(["executor", "executor-thread CPU not in a Python callback", (thread_s - accounted) * us, None])
     rows.append(["DDS threads", "process CPU minus the executor thread's", (cpu_s - thread_s) * us, None])

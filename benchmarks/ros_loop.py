@@ -206,7 +206,7 @@ def numerics_alone(seconds: float) -> dict[str, float]:
         t3 = clock()
         effort = law.update(t, dt, ControlInputs(joint_states=sample, estimate=values))
         t4 = clock()
-        drv.write(effort)
+        drv.write(effort.tolist())  # the plant loop hands the driver a list (the command policy's)
         r = drv.read()
         t5 = clock()
         parts["observer"] += t2 - t1
@@ -268,6 +268,7 @@ def run(quick: bool = False) -> Any:
         ls_rec, bag = ours("lockstep", seconds, Path(tmp))
         from lipschitz_ctl.harness import HarnessError
 
+        ls_dds, _ = ours("lockstep", seconds, Path(tmp), recorder="dds")
         try:
             ls_proc, _ = ours("lockstep", seconds, Path(tmp), recorder="process")
         except HarnessError as exc:  # e.g. the process fell behind and a reliable keep-last writer overwrote
@@ -296,8 +297,12 @@ def run(quick: bool = False) -> Any:
                  _ratio(rt_rec.get("cpu_percent"), limit_cpu)])
     rows.append(["lockstep: cycles per wall second", ls["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"],
                  ls["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"]])
-    rows.append(["lockstep + recorder: cycles per wall second", ls_rec["lockstep_cycles_per_s"],
-                 b_ls["lockstep_cycles_per_s"], ls_rec["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"]])
+    rows.append(["lockstep + recorder (intra-process, the default): cycles per wall second",
+                 ls_rec["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"],
+                 ls_rec["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"]])
+    rows.append(["lockstep + recorder over DDS (in-process, subscribing): cycles per wall second",
+                 ls_dds["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"],
+                 ls_dds["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"]])
     rows.append(["lockstep + recorder process: cycles per wall second",
                  ls_proc["lockstep_cycles_per_s"] or ls_proc.get("error"), b_ls["lockstep_cycles_per_s"],
                  _ratio(ls_proc["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"]) or "-"])
@@ -328,6 +333,7 @@ def run(quick: bool = False) -> Any:
         "lockstep_cycles_per_s": ls["lockstep_cycles_per_s"],
         "lockstep_with_recorder_cycles_per_s": ls_rec["lockstep_cycles_per_s"],
         "lockstep_with_recorder_process_cycles_per_s": ls_proc["lockstep_cycles_per_s"],
+        "lockstep_with_recorder_dds_cycles_per_s": ls_dds["lockstep_cycles_per_s"],
         "lockstep_with_recorder_process_error": ls_proc.get("error"),
         "baseline_lockstep_cycles_per_s": b_ls["lockstep_cycles_per_s"],
         "replay_speed_x_realtime": rp.get("speed_x_realtime"),

@@ -57,6 +57,9 @@ def lockstep_runs(tmp_path_factory):
                 "timing": timing_metrics(loop),
                 "published": loop.published_counts(),
                 "bag": loop.bag,
+                "clocks_ns": {name: node.get_clock().now().nanoseconds for name, node in loop.nodes.items()},
+                "clock_subscriptions": loop.nodes["plant"].count_subscribers("/clock"),
+                "last_stamp_ns": round(loop.nodes["plant"].current_stamp * 1e9),
             })
     return {"runs": out, "offline": run_closed_loop(cfg, "adaptive"), "cfg": cfg}
 
@@ -90,6 +93,15 @@ def test_lockstep_is_deterministic(lockstep_runs):
         assert streams[0][topic] == streams[1][topic], topic
     assert len(origins) == 2 and origins[0][4:12] == origins[1][4:12] == bytes(8)  # CDR: stamp 0 s 0 ns
     assert origins[0] != origins[1]  # ... and different epoch ids
+
+
+def test_sim_time_nodes_share_one_clock_subscription_and_follow_clock(lockstep_runs):
+    """harness/sim_time.py: one TimeSource subscription in the process, every node's clock at the last /clock."""
+    for run in lockstep_runs["runs"]:
+        assert run["clock_subscriptions"] == 1  # plant, observer, estimator, controller: one TimeSource
+        assert run["last_stamp_ns"] == 998_000_000
+        clocks = {name: ns for name, ns in run["clocks_ns"].items() if name != "recorder"}
+        assert clocks == dict.fromkeys(("plant", "observer", "estimator", "controller"), run["last_stamp_ns"])
 
 
 def test_bag_counts_with_third_party_readers(lockstep_runs):

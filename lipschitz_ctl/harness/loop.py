@@ -29,6 +29,7 @@ from ..runtime.registry import get_runtime
 from .intra_recorder import IntraProcessTap
 from .params import as_overrides, node_parameters
 from .ros_env import ros_context
+from .sim_time import share_sim_time
 
 #: Where the recorder runs and how it gets the messages (:attr:`LoopOptions.recorder`).
 RECORDER_CHOICES = ("inprocess", "dds", "process")
@@ -122,6 +123,8 @@ class Loop:
         self.executor: Any = None
         self.bag: Path | None = None
         self.tap: IntraProcessTap | None = None
+        #: Lockstep: TimeSource subscriptions to /clock in this process (1 when shared).
+        self.clock_subscriptions = 0
         self.wall_s = 0.0
         self._diagnostics_before_recorder = 0
 
@@ -190,6 +193,10 @@ class Loop:
                         if name != "recorder":
                             self.tap.attach(node)
                 self.bag = self.nodes["recorder"].path
+            if lock:  # one /clock subscription for every sim-time node of the process (harness/sim_time.py)
+                timed = [nd for name, nd in self.nodes.items() if not (name == "recorder" and self.tap is not None)
+                         and hasattr(nd, "_time_source")]
+                self.clock_subscriptions = 1 if share_sim_time(timed) else len(timed)
             self.executor = EventsExecutor(context=self.context)
             for node in self.nodes.values():
                 self.executor.add_node(node)
@@ -275,8 +282,8 @@ class Loop:
             links.append(("observer /observer/state", n["observer"].pub,
                           rec + (1 if "observer" in self.controller_inputs else 0)))
         if n["plant"].pub_clock is not None:
-            # every node with use_sim_time subscribes /clock through its TimeSource, the recorder records it too
-            links.append(("plant /clock", n["plant"].pub_clock, len(n) - 1 + rec))
+            # the nodes' TimeSource subscription(s) (one when shared), the DDS recorder's raw one
+            links.append(("plant /clock", n["plant"].pub_clock, self.clock_subscriptions + rec))
         if "estimator" in n:
             links.append(("estimator /estimator/estimate", n["estimator"].pub,
                           rec + (1 if "estimate" in self.controller_inputs else 0)))
