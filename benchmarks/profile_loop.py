@@ -134,6 +134,7 @@ def instrumented(timers: Timers) -> Iterator[None]:
     patch(TimeSource, "clock_callback", fixed("diagnostics", "sim-time /clock callbacks (TimeSource)"))
     patch(recorder.RecorderNode, "_flush_due", fixed("recorder", "flush timer"))
     patch(recorder.RecorderNode, "record", fixed("recorder", "intra-process record (in the publishers)"))
+    patch(recorder.RecorderNode, "flush_pending", fixed("recorder", "intra-process writes (plant idle hook, timer)"))
     orig_writer_for = recorder.RecorderNode.__dict__["_writer_for"]
     saved.append((recorder.RecorderNode, "_writer_for", orig_writer_for))
 

@@ -30,9 +30,15 @@ def _run(tmp: Path, recorder: str) -> tuple[Path, dict[str, int], dict[str, int]
     cfg = load_scenario_config("megatorque", overrides=["sim.t_final=1.0"])
     opts = LoopOptions(mode="lockstep", seconds=1.0, bag_dir=tmp, bag_name=recorder, recorder=recorder)
     with Loop("megatorque", cfg, opts) as loop:
+        plant = loop.nodes["plant"]
+        calls: list[int] = []
+        plant.idle_hooks.append(lambda: calls.append(loop.nodes["recorder"].queued))
         loop.run()
         published = loop.published_counts()
         rec = loop.nodes["recorder"]
+        if recorder == "inprocess":  # the queue is written after every handled command (before our hook)
+            assert rec.flush_pending in plant.idle_hooks
+            assert len(calls) == published["/joint_commands"] == 500 and set(calls) == {0}
         rec.close()
         assert rec.intra_process == (recorder == "inprocess") and rec.write_errors == 0
         assert loop.bag is not None
@@ -98,6 +104,7 @@ def test_external_publishers_are_reported_and_later_publishers_recorded(tmp_path
         rec.writer.write = full  # type: ignore[method-assign]
         cmd.publish(conversions.array_cdr(("base", "elbow"), [3.0, 4.0], 0.004))
         late.publish(DiagnosticArray())
+        rec.flush_pending()  # what the flush timer does
         assert rec.write_errors == 2 and rec.counts == {topics.JOINT_COMMANDS: 1, topics.DIAGNOSTICS: 3}
         del rec.writer.write
         tap.detach()

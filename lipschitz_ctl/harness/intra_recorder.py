@@ -6,8 +6,10 @@ per message, six per lockstep cycle — measured as 110–130 µs of a ~550-µs 
 is intra-process communication, which rosbag2's composable recorder uses; this is the same for
 the in-process harness: :class:`IntraProcessTap` wraps each publisher of the attached nodes whose
 topic the recorder records, so that after ``publish(msg)`` has sent ``msg`` over DDS as before,
-the same CDR bytes (or the message object, serialized by the recorder) are written to the bag
-(:meth:`lipschitz_ctl.nodes.recorder.RecorderNode.record`). Publishers created later (the plant
+the same CDR bytes (or the message object, serialized by the recorder) are queued for the bag
+(:meth:`lipschitz_ctl.nodes.recorder.RecorderNode.record`) and written when the plant has handled the
+tick's command (``PlantNode.idle_hooks``: the loop is idle until the next tick) or by the
+recorder's flush timer. Publishers created later (the plant
 creates its publishers again when it is configured again) are wrapped too; a node's publishers are
 unwrapped by :meth:`IntraProcessTap.detach`. What other processes publish is not recorded: the
 recorder warns about such publishers (``RecorderNode.check_external_publishers``).

@@ -192,6 +192,7 @@ class Loop:
                     for name, node in self.nodes.items():
                         if name != "recorder":
                             self.tap.attach(node)
+                    self.nodes["plant"].idle_hooks.append(rec.flush_pending)  # writes off the sample->command path
                 self.bag = self.nodes["recorder"].path
             if lock:  # one /clock subscription for every sim-time node of the process (harness/sim_time.py)
                 timed = [nd for name, nd in self.nodes.items() if not (name == "recorder" and self.tap is not None)

@@ -198,6 +198,10 @@ class PlantNode(SuiteNode, LifecycleNode):
         self.sub_matches: Any = None
         self._graph_timer: Any = None
         self._graph_publishers = 0  # publishers of the command topic in the graph, as of the last check
+        #: Called (no arguments, must not raise) after each command was handled: real time, the loop is
+        #: then idle until the next tick — where work that must not delay a sample's command goes (the
+        #: in-process recorder writes its queue here). Lockstep: after the next sample went out.
+        self.idle_hooks: list[Callable[[], None]] = []
         self.loop = self._new_loop()
         self.epoch = new_epoch(self.scenario)
         from rclpy.task import Future
@@ -530,13 +534,21 @@ class PlantNode(SuiteNode, LifecycleNode):
     # --------------------------------------------------------------------- commands
     def on_command(self, data: bytes) -> None:
         """Validate a command (CDR bytes, raw subscription) and hand it to the loop (latency measured for
-        every command)."""
+        every command); then run the :attr:`idle_hooks`."""
+        received = time.perf_counter()
+        try:
+            self._on_command(data, received)
+        finally:
+            for hook in self.idle_hooks:
+                hook()
+
+    def _on_command(self, data: bytes, received: float) -> None:
         try:
             values, stamp = read_array_cdr(data, self.names)
         except MalformedMessageError as exc:
             self.drops.drop("malformed", str(exc))
             return
-        verdict = self.loop.on_command(time.perf_counter(), stamp, values.tolist())
+        verdict = self.loop.on_command(received, stamp, values.tolist())
         if verdict.reason is not None:
             self.drops.drop(verdict.reason, verdict.detail)
             return

@@ -12,9 +12,12 @@ recorder is its own process knows when the bag is complete.
 Intra-process recording (``intra_process=True``, what the in-process harness uses): the recorder
 subscribes to nothing; the nodes of its process hand it what they publish, the same CDR bytes
 (:class:`lipschitz_ctl.harness.intra_recorder.IntraProcessTap`, the analogue of rclcpp's
-intra-process delivery to rosbag2's composable recorder). A message then costs the loop ~2 µs
-instead of a DDS delivery, an executor take and a Python callback (~20 µs each, six per tick,
-measured). Log times are the node clock at publication — in lockstep (``sim_time=True``) the stamp
+intra-process delivery to rosbag2's composable recorder). A message then costs the publisher a
+queue append; the queue is written when the loop is idle (the harness hooks :meth:`RecorderNode.flush_pending`
+to the plant's handled command) and by the flush timer (every ``chunk_flush_s`` / 2) — instead of a DDS
+delivery, an executor take and a Python callback per message (~20 µs each, six per tick,
+measured). A killed process (the nodes die with it) loses what is queued too: at most
+``2 chunk_flush_s`` of the run. Log times are the node clock at publication — in lockstep (``sim_time=True``) the stamp
 of the latest ``/clock`` published (0 before the first), as the subscribing recorder's sim-time clock
 gives. Publishers in *other* processes on a recorded topic are not recorded: the recorder compares
 the graph's publisher count with its process's own every :data:`EXTERNAL_CHECK_S`, logs a warning
@@ -128,6 +131,8 @@ class RecorderNode(Node):
         #: Intra-process: publishers of a recorded topic outside this process, as last counted.
         self.unrecorded_publishers: dict[str, int] = {}
         self.write_errors = 0
+        self._pending: list[tuple[str, int, bytes]] = []
+        self._open = True
         self._external_checked_at = -1e9
         self.subs = [] if intra_process else [
             self.create_subscription(message_class(types[t]), t, self._writer_for(t), qos[t], raw=True)
@@ -164,21 +169,42 @@ class RecorderNode(Node):
         return busy
 
     def record(self, topic: str, msg: Any) -> None:
-        """Intra-process: write what a node of this process just published on ``topic`` (CDR bytes, or a
-        message object, serialized here); never raises into the publisher (failures are counted)."""
-        if not self.writer.is_open:
+        """Intra-process: take what a node of this process just published on ``topic`` (CDR bytes, or a
+        message object, serialized here), stamped now; never raises into the publisher (failures are
+        counted). It is queued and written by :meth:`flush_pending` — when the plant has handled the
+        tick's command, or from the flush timer: off the path from a sample to its command (writing
+        inline cost ~14 µs per message in the real-time loop, measured)."""
+        if not self._open:
             return
         try:
-            data: bytes = bytes(msg) if isinstance(msg, (bytearray, memoryview)) else (
-                msg if isinstance(msg, bytes) else serialize_message(msg))
+            data: bytes = msg if type(msg) is bytes else (
+                bytes(msg) if isinstance(msg, (bytearray, memoryview)) else serialize_message(msg))
             if self._sim_ns is not None and topic == CLOCK:
                 self._sim_ns = read_stamp_cdr(data)
-            self.writer.write(topic, self._sim_ns if self._sim_ns is not None else self._now_ns(), data)
+            self._pending.append((topic, self._sim_ns if self._sim_ns is not None else self._now_ns(), data))
         except Exception as exc:  # the publishing node must not see the recorder's failure
-            self.write_errors += 1
-            if self.write_errors == 1:
-                self.get_logger().error(f"recording {topic} failed ({type(exc).__name__}: {exc}); "
-                                        "further failures are only counted (write_errors)")
+            self._failed(topic, exc)
+
+    @property
+    def queued(self) -> int:
+        """Intra-process records not written yet."""
+        return len(self._pending)
+
+    def flush_pending(self) -> None:
+        """Write the queued intra-process records to the bag, in the order they were published."""
+        pending, self._pending = self._pending, []
+        write = self.writer.write
+        for topic, stamp, data in pending:
+            try:
+                write(topic, stamp, data)
+            except Exception as exc:  # a full disk must not stop the loop: counted, logged once
+                self._failed(topic, exc)
+
+    def _failed(self, topic: str, exc: Exception) -> None:
+        self.write_errors += 1
+        if self.write_errors == 1:
+            self.get_logger().error(f"recording {topic} failed ({type(exc).__name__}: {exc}); "
+                                    "further failures are only counted (write_errors)")
 
     def check_external_publishers(self) -> dict[str, int]:
         """Intra-process: publishers of recorded topics that are not in this process (warned once per change)."""
@@ -198,9 +224,12 @@ class RecorderNode(Node):
 
     def _flush_due(self) -> None:
         if self.writer.is_open:
+            if self._pending:
+                self.flush_pending()
             self.writer.flush_due()
-            self.report_counts()
-            if self.intra_process:
+            if not self.intra_process:  # its counts are read directly: no report (~0.5 ms each)
+                self.report_counts()
+            else:
                 now = time.monotonic()
                 if now - self._external_checked_at >= EXTERNAL_CHECK_S:
                     self._external_checked_at = now
@@ -223,11 +252,16 @@ class RecorderNode(Node):
 
     @property
     def counts(self) -> dict[str, int]:
+        """Messages written per topic (queued intra-process records are written first)."""
+        if self._pending and self.writer.is_open:
+            self.flush_pending()
         return dict(self.writer.counts)
 
     def close(self) -> Path:
         """Close the bag (idempotent) and return its path."""
         if self.writer.is_open:
+            self.flush_pending()
+            self._open = False
             self.writer.close()
             self.get_logger().info(f"bag closed: {self.path} ({sum(self.writer.counts.values())} messages)")
         return self.path
