@@ -190,7 +190,10 @@ def test_message_block_decoding_equals_rclpy_including_the_fallback_rows(rng):
     msgs = [conversions.make_joint_state(NAMES, *rng.normal(size=(3, 2)), 0.002 * k) for k in range(40)]
     msgs[7] = conversions.make_joint_state(NAMES, *rng.normal(size=(2, 2)), [], 0.014)  # no effort: other layout
     msgs[9].header.frame_id = "arm_link"  # longer header: other offsets
-    raws = [serialize_message(m) for m in msgs]
+    # the suite's zero-padded bytes for the regular rows (rclpy leaves the padding after strings
+    # uninitialized, which would send random rows down the rclpy path too); rclpy's for the two odd ones
+    raws = [serialize_message(m) if k in (7, 9) else conversions.joint_state_cdr(
+        NAMES, m.position, m.velocity, m.effort, conversions.stamp_to_sec(m.header.stamp)) for k, m in enumerate(msgs)]
     block = MessageBlock.of(raws)
     assert block.tolist() == raws and block[9] == raws[9] and len(block) == 40
     batch = decode_joint_states(block)
@@ -202,7 +205,7 @@ def test_message_block_decoding_equals_rclpy_including_the_fallback_rows(rng):
         assert np.array_equal(batch.effort[k], ref.effort if len(ref.effort) else np.zeros(2))
     from_list = decode_joint_states(raws)
     assert np.array_equal(from_list.position, batch.position) and np.array_equal(from_list.stamp, batch.stamp)
-    arrays = [serialize_message(conversions.make_array(["a", "b"], rng.normal(size=2), 0.5 * k)) for k in range(9)]
+    arrays = [conversions.array_cdr(("a", "b"), rng.normal(size=2).tolist(), 0.5 * k) for k in range(9)]
     odd = conversions.make_array(["a", "b"], [3.0, 4.0], 2.0)
     odd.layout.dim[0].stride = 99  # same labels, other bytes before the data: decoded by rclpy
     arrays[4] = serialize_message(odd)

@@ -80,7 +80,11 @@ def test_batch_decode_equals_rclpy_including_fallback(rng):
     msgs = [js(k, rng) for k in range(50)]
     odd = conversions.make_joint_state(NAMES, [1.0, 2.0], [3.0, 4.0], [], 0.5)  # empty effort: other layout
     msgs.insert(17, odd)
-    raws = [serialize_message(m) for m in msgs]
+    # the suite's own bytes (zero padding, what the nodes publish and the bag holds); rclpy leaves the
+    # padding after the strings uninitialized, and a message whose bytes before the arrays differ from the
+    # first one's is decoded by rclpy instead (correct, slower): the fallback count would be garbage-driven
+    raws = [serialize_message(m) if i == 17 else conversions.joint_state_cdr(
+        NAMES, m.position, m.velocity, m.effort, conversions.stamp_to_sec(m.header.stamp)) for i, m in enumerate(msgs)]
     batch = decode_joint_states(raws)
     ref = [deserialize_message(r, JointState) for r in raws]
     assert batch.names == NAMES and batch.fallback == 1
