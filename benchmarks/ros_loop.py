@@ -153,6 +153,7 @@ def baseline(seconds: float, *, lockstep: bool = False) -> dict[str, Any]:
             n.destroy_node()
     ticks = np.asarray(state["ticks"])
     iv = np.diff(ticks)
+    skipped = int(np.maximum(np.rint(iv / period) - 1, 0).sum()) if iv.size else 0
     lat = np.asarray(state["lat"]) * 1e3
     if lockstep:
         return {"lockstep_cycles_per_s": len(ticks) / wall, "cpu_percent": 100.0 * cpu / wall}
@@ -163,7 +164,10 @@ def baseline(seconds: float, *, lockstep: bool = False) -> dict[str, Any]:
         "latency_p50_ms": float(np.percentile(lat, 50)),
         "latency_p99_ms": float(np.percentile(lat, 99)),
         "latency_max_ms": float(lat.max()),
-        "missed_ticks": int(len(ticks) - state["fresh"]),
+        # as the plant counts them: samples without their command before the next tick, plus the periods
+        # the timer fell behind by (rclpy skips them; the plant integrates them without a new sample)
+        "missed_ticks": int(len(ticks) - state["fresh"]) + skipped,
+        "skipped_periods": skipped,
         "cpu_percent": 100.0 * cpu / wall,
     }
 

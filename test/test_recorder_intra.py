@@ -133,3 +133,22 @@ def _params(tmp_path: Path) -> list[object]:
     from rclpy.parameter import Parameter
 
     return [Parameter("bag_dir", value=str(tmp_path)), Parameter("bag_name", value=f"b{time.time_ns()}")]
+
+
+def test_lazy_publishers_skip_topics_nobody_is_matched_on_and_the_tap_counts_as_a_subscriber(tmp_path):
+    """Without a recorder nobody subscribes to /observer/state and /plant/ground_truth in the adaptive run
+    (volatile topics: nothing is lost by not sending); the estimate feeds the controller. The observer
+    still runs every tick (its log) and the loop is the offline one (test_ros_harness)."""
+    cfg = load_scenario_config("megatorque", overrides=["sim.t_final=0.2"])
+    for record in (False, True):
+        opts = LoopOptions(mode="lockstep", seconds=0.2, bag_dir=tmp_path, bag_name=f"lazy{record}", record=record)
+        with Loop("megatorque", cfg, opts) as loop:
+            loop.run()
+            n = loop.nodes
+            ticks = n["plant"].ticks
+            assert ticks == 100 and len(n["observer"].history) == ticks
+            assert n["estimator"].published == ticks
+            assert n["observer"].published == n["plant"].truth_published == (ticks if record else 0)
+            if record:
+                assert n["recorder"].counts["/observer/state"] == ticks
+                assert n["observer"].pub.get_subscription_count() == 1  # the tap's recorder, no DDS reader

@@ -11,7 +11,9 @@ the same CDR bytes (or the message object, serialized by the recorder) are queue
 tick's command (``PlantNode.idle_hooks``: the loop is idle until the next tick) or by the
 recorder's flush timer. Publishers created later (the plant
 creates its publishers again when it is configured again) are wrapped too; a node's publishers are
-unwrapped by :meth:`IntraProcessTap.detach`. What other processes publish is not recorded: the
+unwrapped by :meth:`IntraProcessTap.detach`. A wrapped publisher counts the recorder among its
+subscribers (``get_subscription_count() + 1``): the nodes' lazy publishers (which skip a volatile
+topic nobody is matched on) keep publishing what the bag records. What other processes publish is not recorded: the
 recorder warns about such publishers (``RecorderNode.check_external_publishers``).
 """
 
@@ -62,6 +64,7 @@ class IntraProcessTap:
         """Unwrap every publisher and ``create_publisher`` (idempotent)."""
         for pub in self._wrapped:
             pub.__dict__.pop("publish", None)
+            pub.__dict__.pop("get_subscription_count", None)
         for node in self._nodes:
             node.__dict__.pop("create_publisher", None)
         self._wrapped.clear()
@@ -82,5 +85,11 @@ class IntraProcessTap:
             send(msg)
             record(topic, msg)
 
+        count: Callable[[], int] = pub.get_subscription_count
+
+        def get_subscription_count() -> int:  # the recorder is a subscriber (lazy publishers keep publishing)
+            return count() + 1
+
         pub.publish = publish
+        pub.get_subscription_count = get_subscription_count
         self._wrapped.append(pub)

@@ -269,7 +269,8 @@ class Loop:
 
     def expected_matches(self) -> list[tuple[str, Any, int]]:
         """(label, publisher, number of subscribers it must see) for every link of the topology."""
-        rec = 1 if "recorder" in self.nodes and self.tap is None else 0  # intra-process: nothing to match
+        # the recorder: one subscriber of every recorded topic (intra-process: the tap counts it as one)
+        rec = 1 if "recorder" in self.nodes else 0
         n = self.nodes
         # observer, estimator, controller, recorder
         state_subs = (1 if "observer" in n else 0) + (1 if "estimator" in n else 0) + 1 + rec
@@ -369,7 +370,7 @@ class Loop:
         out = {
             "/joint_states": plant.ticks,
             "/joint_commands": n["controller"].published,
-            "/plant/ground_truth": plant.ticks if plant.truth_labels else 0,
+            "/plant/ground_truth": plant.truth_published,
             "/plant/origin": 1 if plant.origin_stamp is not None else 0,
             "/diagnostics": sum(node.health.published for node in n.values() if hasattr(node, "health"))
             - self._diagnostics_before_recorder,

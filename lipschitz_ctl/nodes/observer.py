@@ -62,8 +62,9 @@ class ObserverNode(SampleConsumer):
         except ValidationError as exc:
             self.drops.drop("rejected_by_observer", str(exc))
             return
-        self.pub.publish(self.layout.encode_cdr(values, sample.stamp))
-        self.published += 1
+        if self.pub.get_subscription_count():  # lazy publisher: volatile topic, nobody matched -> nothing lost
+            self.pub.publish(self.layout.encode_cdr(values, sample.stamp))
+            self.published += 1
         if self.keep_log:
             self.history.append([sample.stamp, *values.tolist()])
 

@@ -198,6 +198,7 @@ class PlantNode(SuiteNode, LifecycleNode):
         self.sub_matches: Any = None
         self._graph_timer: Any = None
         self._graph_publishers = 0  # publishers of the command topic in the graph, as of the last check
+        self.truth_published = 0  # /plant/ground_truth messages sent (lazy: only while someone is matched)
         #: Called (no arguments, must not raise) after each command was handled: real time, the loop is
         #: then idle until the next tick — where work that must not delay a sample's command goes (the
         #: in-process recorder writes its queue here). Lockstep: after the next sample went out.
@@ -526,8 +527,10 @@ class PlantNode(SuiteNode, LifecycleNode):
         msg_state = joint_state_cdr(self.names, r.position, r.velocity, r.effort, stamp)
         published = time.perf_counter()
         self.pub_state.publish(msg_state)
-        if sample.truth and self.loop.truth_labels is not None:
+        if sample.truth and self.loop.truth_labels is not None and self.pub_truth.get_subscription_count():
+            # lazy publisher (volatile topic: with nobody matched nothing is lost); counted for the bag checks
             self.pub_truth.publish(array_cdr(self.loop.truth_labels, list(sample.truth), stamp))
+            self.truth_published += 1
         # latency from the publication; the lockstep timeout from the end of it
         self.loop.mark_published(stamp, published, sent=time.perf_counter())
 
