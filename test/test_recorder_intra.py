@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from bag_checks import assert_same_tick_messages
 
 from lipschitz_ctl.config import load_scenario_config
 from lipschitz_ctl.errors import ConfigError
@@ -21,9 +22,6 @@ from lipschitz_ctl.harness.intra_recorder import IntraProcessTap
 from lipschitz_ctl.harness.ros_env import ros_context
 from lipschitz_ctl.nodes.recorder import RecorderNode
 from msg_utils import bags, conversions, topics
-
-TICK_TOPICS = ("/joint_states", "/joint_commands", "/estimator/estimate", "/observer/state",
-               "/plant/ground_truth", "/clock")
 
 
 def _run(tmp: Path, recorder: str) -> tuple[Path, dict[str, int], dict[str, int]]:
@@ -52,13 +50,7 @@ def test_intra_process_bag_equals_the_subscribing_recorders_bag(tmp_path):
     # intra-process: exactly what was published, every topic (the DDS recorder misses nothing either)
     assert {t: counts_i[t] for t in pub_i} == pub_i
     assert all(counts_d[t] == n for t, n in pub_d.items() if t != "/diagnostics")
-    msgs_i = bags.read_raw(bag_i, list(TICK_TOPICS)).messages
-    msgs_d = bags.read_raw(bag_d, list(TICK_TOPICS)).messages
-    for topic in TICK_TOPICS:
-        a = [m.data for m in msgs_i if m.topic == topic]
-        b = [m.data for m in msgs_d if m.topic == topic]
-        assert len(a) == len(b) == pub_i[topic], topic
-        assert a == b, f"{topic}: {sum(x != y for x, y in zip(a, b))} of {len(a)} messages differ"
+    msgs_i = assert_same_tick_messages(bag_i, bag_d, pub_i)
     # log times: the sim time at publication, i.e. sample k and its command at k * 2 ms exactly
     for topic in ("/joint_states", "/clock", "/joint_commands"):
         logged = [m.timestamp_ns for m in msgs_i if m.topic == topic]

@@ -11,14 +11,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from bag_checks import assert_same_tick_messages
 
 from lipschitz_ctl.config import load_scenario_config
 from lipschitz_ctl.harness import HarnessError, Loop, LoopOptions
 from lipschitz_ctl.harness.processes import EXE_DIR
 from msg_utils import bags
-
-TICK_TOPICS = ("/joint_states", "/joint_commands", "/estimator/estimate", "/observer/state",
-               "/plant/ground_truth", "/clock")
 
 pytestmark = pytest.mark.skipif(not (EXE_DIR / "recorder").exists(), reason="colcon install missing: make setup")
 
@@ -44,13 +42,7 @@ def test_process_recorder_bag_equals_the_in_process_bag(tmp_path):
     assert all(counts_p[t] == n for t, n in pub_p.items() if t != "/diagnostics"), (counts_p, pub_p)
     assert counts_p["/diagnostics"] >= pub_p["/diagnostics"]
     assert pub_p["/joint_states"] == 500
-    msgs_p = bags.read_raw(bag_p, list(TICK_TOPICS)).messages
-    msgs_i = bags.read_raw(bag_i, list(TICK_TOPICS)).messages
-    for topic in TICK_TOPICS:
-        a = [m.data for m in msgs_p if m.topic == topic]
-        b = [m.data for m in msgs_i if m.topic == topic]
-        assert len(a) == len(b) == pub_p[topic], topic
-        assert a == b, f"{topic}: {sum(x != y for x, y in zip(a, b))} of {len(a)} messages differ"
+    assert_same_tick_messages(bag_p, bag_i, pub_p)
     # the origin carries a random epoch id: count only
     assert bags.topic_counts(bags.read_raw(bag_p, ["/plant/origin"]).messages) == {"/plant/origin": 1}
     r = replay_offline(bag_p)

@@ -65,7 +65,10 @@ class Running:
         self.origin = self.probe.subscribe("/plant/origin", mode=mode)
         self.diags = self.probe.subscribe("/diagnostics", mode=mode)
         self.procs: dict[str, NodeProcess] = {n: g.start(n) for n in CONSUMERS}
-        self.procs["plant"] = g.start("plant", **(plant or {}))
+        # the plant starts once the probe's subscriptions are matched too (its /joint_states one counted):
+        # under load discovery took longer than a lockstep run's first 3 s, whose samples the probe lost
+        start = {"start_subscribers": len(CONSUMERS) + 1}
+        self.procs["plant"] = g.start("plant", **{**start, **(plant or {})})
 
     def run_time(self) -> float:
         """The latest ground-truth sample's run time (stamp − t₀); 0 before the first one."""
