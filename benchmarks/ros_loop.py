@@ -248,6 +248,47 @@ def replay_numbers(bag: Path) -> dict[str, Any]:
     }
 
 
+#: Interleaved rounds of the real-time and lockstep runs (medians reported).
+ROUNDS = 3
+
+
+def _medians(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """Key by key median of the runs' numbers (the first run's value for anything else)."""
+    out: dict[str, Any] = {}
+    for k, v in runs[0].items():
+        vals = [r.get(k) for r in runs]
+        if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals):
+            out[k] = float(np.median(vals))
+        else:
+            out[k] = v
+    return out
+
+
+def _round_ratios(runs: dict[str, list[dict[str, Any]]]) -> dict[str, list[float | None]]:
+    """The target ratios of every round, each from that round's own runs (seconds apart, not minutes)."""
+    out: dict[str, list[float | None]] = {k: [] for k in (
+        "lockstep_ratio_to_limit", "lockstep_ratio_to_trivial", "cpu_ratio_to_limit",
+        "cpu_ratio_to_limit_with_recorder", "cpu_ratio_to_trivial", "latency_ratio_to_trivial",
+        "missed_ticks_ratio_to_trivial")}
+    for i in range(len(runs["num"])):
+        num, b_rt, rt, rt_rec, b_ls, ls_rec = (runs[k][i] for k in ("num", "b_rt", "rt", "rt_rec", "b_ls", "ls_rec"))
+        limit_cps = 1.0 / (1.0 / b_ls["lockstep_cycles_per_s"] + 1e-6 * num["per_tick_us"])
+        limit_cpu = b_rt["cpu_percent"] + 100.0 * 1e-6 * num["per_tick_cpu_us"] * 500.0
+        out["lockstep_ratio_to_limit"].append(ls_rec["lockstep_cycles_per_s"] / limit_cps)
+        out["lockstep_ratio_to_trivial"].append(ls_rec["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"])
+        out["cpu_ratio_to_limit"].append(_ratio(rt.get("cpu_percent"), limit_cpu))
+        out["cpu_ratio_to_limit_with_recorder"].append(_ratio(rt_rec.get("cpu_percent"), limit_cpu))
+        out["cpu_ratio_to_trivial"].append(_ratio(rt.get("cpu_percent"), b_rt.get("cpu_percent")))
+        out["latency_ratio_to_trivial"].append(_ratio(rt_rec.get("latency_p99_ms"), b_rt.get("latency_p99_ms")))
+        out["missed_ticks_ratio_to_trivial"].append(_ratio(rt_rec.get("missed_ticks"), b_rt.get("missed_ticks")))
+    return out
+
+
+def _median_of(values: list[float | None]) -> float | None:
+    vals = [v for v in values if v is not None]
+    return float(np.median(vals)) if vals else None
+
+
 def _ratio(a: Any, b: Any) -> float | None:
     return float(a) / float(b) if isinstance(a, (int, float)) and isinstance(b, (int, float)) and b else None
 
@@ -258,18 +299,28 @@ def run(quick: bool = False) -> Any:
 
     from lipschitz_ctl.bench import BenchResult
 
-    seconds = 5.0 if quick else 30.0
+    seconds = 5.0 if quick else 10.0
+    rounds = 1 if quick else ROUNDS
     load0 = os.getloadavg()
     # The baseline is four trivial nodes, so the like-for-like rows are our four nodes without the
-    # recorder; the recorded run (what `lipschitz-ctl run` does) is reported beside them.
+    # recorder; the recorded run (what `lipschitz-ctl run` does) is reported beside them. The runs are
+    # interleaved in `rounds` rounds and every figure is the median over the rounds: this machine's speed
+    # moves 1.5x between minutes (trivial lockstep 5,072 / 8,109 / 6,210 / 5,596 cycles/s in four 30-s runs
+    # of one evening), so a ratio of two runs minutes apart measured the machine as much as the code.
     with tempfile.TemporaryDirectory() as tmp:
-        num = numerics_alone(min(seconds, 10.0))
-        b_rt = baseline(seconds)
-        rt, _ = ours("realtime", seconds, Path(tmp), record=False)
-        rt_rec, _ = ours("realtime", seconds, Path(tmp))
-        b_ls = baseline(seconds, lockstep=True)
-        ls, _ = ours("lockstep", seconds, Path(tmp), record=False)
-        ls_rec, bag = ours("lockstep", seconds, Path(tmp))
+        runs: dict[str, list[dict[str, Any]]] = {k: [] for k in ("num", "b_rt", "rt", "rt_rec", "b_ls", "ls", "ls_rec")}
+        bag = None
+        for _ in range(rounds):
+            runs["num"].append(numerics_alone(min(seconds, 10.0)))
+            runs["b_rt"].append(baseline(seconds))
+            runs["rt"].append(ours("realtime", seconds, Path(tmp), record=False)[0])
+            runs["rt_rec"].append(ours("realtime", seconds, Path(tmp))[0])
+            runs["b_ls"].append(baseline(seconds, lockstep=True))
+            runs["ls"].append(ours("lockstep", seconds, Path(tmp), record=False)[0])
+            m, bag = ours("lockstep", seconds, Path(tmp))
+            runs["ls_rec"].append(m)
+        num, b_rt, rt, rt_rec, b_ls, ls, ls_rec = (_medians(runs[k]) for k in runs)
+        per_round = _round_ratios(runs)
         from lipschitz_ctl.harness import HarnessError
 
         ls_dds, _ = ours("lockstep", seconds, Path(tmp), recorder="dds")
@@ -295,10 +346,10 @@ def run(quick: bool = False) -> Any:
               "cpu_percent"):
         ratio = _ratio(rt_rec.get(k), b_rt.get(k))
         rows.append([f"real time + recorder: {k}", rt_rec.get(k), b_rt.get(k, "-"), "-" if ratio is None else ratio])
-    rows.append(["real time: CPU vs limit (trivial + numerics CPU)", rt.get("cpu_percent"), limit_cpu,
-                 _ratio(rt.get("cpu_percent"), limit_cpu)])
+    rows.append(["real time: CPU vs limit (trivial + numerics CPU; ratio: median of the rounds' own)",
+                 rt.get("cpu_percent"), limit_cpu, _median_of(per_round["cpu_ratio_to_limit"])])
     rows.append(["real time + recorder: CPU vs limit", rt_rec.get("cpu_percent"), limit_cpu,
-                 _ratio(rt_rec.get("cpu_percent"), limit_cpu)])
+                 _median_of(per_round["cpu_ratio_to_limit_with_recorder"])])
     rows.append(["lockstep: cycles per wall second", ls["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"],
                  ls["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"]])
     rows.append(["lockstep + recorder (intra-process, the default): cycles per wall second",
@@ -310,8 +361,8 @@ def run(quick: bool = False) -> Any:
     rows.append(["lockstep + recorder process: cycles per wall second",
                  ls_proc["lockstep_cycles_per_s"] or ls_proc.get("error"), b_ls["lockstep_cycles_per_s"],
                  _ratio(ls_proc["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"]) or "-"])
-    rows.append(["lockstep + recorder vs limit (trivial cycle + numerics)", ls_rec["lockstep_cycles_per_s"], limit_cps,
-                 ls_rec["lockstep_cycles_per_s"] / limit_cps])
+    rows.append(["lockstep + recorder vs limit (trivial cycle + numerics; ratio: median of the rounds' own)",
+                 ls_rec["lockstep_cycles_per_s"], limit_cps, _median_of(per_round["lockstep_ratio_to_limit"])])
     for k in ("plant", "observer", "estimator", "controller"):
         rows.append([f"numerics alone: {k} [µs per tick]", num[f"{k}_us"], "-", "-"])
     rows.append(["numerics alone: all [µs per tick]", num["per_tick_us"], "-", "-"])
@@ -344,21 +395,28 @@ def run(quick: bool = False) -> Any:
         "replay_speed_x_realtime_including_io": rp.get("speed_x_realtime_including_io"),
         "rosbags_read_x_realtime": rp.get("rosbags_x_realtime"),
         # issue 13's ratios, all from this run (see the notes for which run each one uses)
-        "lockstep_ratio_to_trivial": ls_rec["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"],
-        "lockstep_ratio_to_limit": ls_rec["lockstep_cycles_per_s"] / limit_cps,
+        "lockstep_ratio_to_trivial": _median_of(per_round["lockstep_ratio_to_trivial"]),
+        "lockstep_ratio_to_limit": _median_of(per_round["lockstep_ratio_to_limit"]),
         "lockstep_limit_cycles_per_s": limit_cps,
-        "cpu_ratio_to_trivial": _ratio(rt.get("cpu_percent"), b_rt.get("cpu_percent")),
-        "cpu_ratio_to_limit": _ratio(rt.get("cpu_percent"), limit_cpu),
-        "cpu_ratio_to_limit_with_recorder": _ratio(rt_rec.get("cpu_percent"), limit_cpu),
+        "cpu_ratio_to_trivial": _median_of(per_round["cpu_ratio_to_trivial"]),
+        "cpu_ratio_to_limit": _median_of(per_round["cpu_ratio_to_limit"]),
+        "cpu_ratio_to_limit_with_recorder": _median_of(per_round["cpu_ratio_to_limit_with_recorder"]),
         "cpu_limit_percent": limit_cpu,
-        "latency_ratio_to_trivial": _ratio(rt_rec.get("latency_p99_ms"), b_rt.get("latency_p99_ms")),
+        "latency_ratio_to_trivial": _median_of(per_round["latency_ratio_to_trivial"]),
+        "missed_ticks_ratio_to_trivial": _median_of(per_round["missed_ticks_ratio_to_trivial"]),
+        "per_round_ratios": per_round,
         "missed_ticks_trivial": b_rt.get("missed_ticks"),
         "tick_interval_max_ms_trivial": b_rt.get("tick_interval_max_ms"),
         "numerics_alone_us": num,
+        "rounds": rounds,
+        "seconds_per_run": seconds,
+        "per_round": {k: [r.get("lockstep_cycles_per_s", r.get("cpu_percent", r.get("per_tick_us"))) for r in v]
+                      for k, v in runs.items()},
         "load_average": [load0[0], load1[0]],
     }
     return BenchResult(
-        title=f"ROS 2 loop: Megatorque nodes vs four trivial nodes, same topology, same process ({seconds:g} s)",
+        title=f"ROS 2 loop: Megatorque nodes vs four trivial nodes, same topology, same process "
+              f"(medians of {rounds} interleaved rounds of {seconds:g}-s runs)",
         columns=["quantity", "our four nodes", "baseline: four trivial nodes / limit / plain rosbags", "ratio"],
         rows=rows,
         summary=summary,
