@@ -195,9 +195,7 @@ class Loop:
                     self.nodes["plant"].idle_hooks.append(rec.flush_pending)  # writes off the sample->command path
                 self.bag = self.nodes["recorder"].path
             if lock:  # one /clock subscription for every sim-time node of the process (harness/sim_time.py)
-                timed = [nd for name, nd in self.nodes.items() if not (name == "recorder" and self.tap is not None)
-                         and hasattr(nd, "_time_source")]
-                self.clock_subscriptions = 1 if share_sim_time(timed) else len(timed)
+                self.clock_subscriptions = share_sim_time(list(self.nodes.values()))
             self.executor = EventsExecutor(context=self.context)
             for node in self.nodes.values():
                 self.executor.add_node(node)

@@ -12,8 +12,8 @@ subscriptions and attaches those nodes' clocks to the first one's source (rclpy'
 ``use_sim_time`` true and a sim-time clock; only the number of subscriptions changes.
 
 rclpy keeps a node's time source in the private attribute ``Node._time_source`` (rclpy 7, Jazzy);
-if it is missing the nodes are left as they are (each with its own subscription) and the function
-says so by returning False. ``test_ros_harness.py`` checks that every node's clock follows ``/clock``.
+a node without it is treated as not on sim time (left as it is, with its own subscription).
+``test_ros_harness.py`` checks that every node's clock follows ``/clock``.
 """
 
 from __future__ import annotations
@@ -24,21 +24,23 @@ from typing import Any
 __all__ = ["share_sim_time"]
 
 
-def share_sim_time(nodes: Sequence[Any]) -> bool:
-    """Drive the clocks of all ``nodes`` (sim time on) from the first one's ``/clock`` subscription.
+def share_sim_time(nodes: Sequence[Any]) -> int:
+    """Drive the clocks of the sim-time nodes among ``nodes`` from the first one's ``/clock`` subscription.
+
+    Nodes without sim time (or anything that is not an rclpy node) are left alone.
 
     Returns
     -------
-    bool
-        True if the clocks now share one subscription; False if nothing was changed (fewer than two
-        nodes, a node without sim time, or an rclpy without ``Node._time_source``).
+    int
+        The ``/clock`` TimeSource subscriptions the sim-time nodes hold afterwards: 1 when two or more
+        share one, else the number of sim-time nodes (0 or 1).
     """
-    sources = [getattr(node, "_time_source", None) for node in nodes]
-    if len(nodes) < 2 or any(ts is None or not ts.ros_time_is_active for ts in sources):
-        return False
-    shared: Any = sources[0]
-    ts: Any
-    for node, ts in zip(nodes[1:], sources[1:]):
-        ts.detach_node()  # destroys that node's /clock subscription; its clock stays on sim time
+    timed = [(node, ts) for node in nodes
+             if (ts := getattr(node, "_time_source", None)) is not None and ts.ros_time_is_active]
+    if len(timed) < 2:
+        return len(timed)
+    shared = timed[0][1]
+    for node, own in timed[1:]:
+        own.detach_node()  # destroys that node's /clock subscription; its clock stays on sim time
         shared.attach_clock(node.get_clock())
-    return True
+    return 1

@@ -132,7 +132,6 @@ class RecorderNode(Node):
         self.unrecorded_publishers: dict[str, int] = {}
         self.write_errors = 0
         self._pending: list[tuple[str, int, bytes]] = []
-        self._open = True
         self._external_checked_at = -1e9
         self.subs = [] if intra_process else [
             self.create_subscription(message_class(types[t]), t, self._writer_for(t), qos[t], raw=True)
@@ -152,7 +151,7 @@ class RecorderNode(Node):
         self.get_logger().info(f"recording {len(wanted)} topics to {self.path}")
 
     def _writer_for(self, topic: str) -> Any:
-        now_ns = nanoseconds_reader(self.get_clock())
+        now_ns = self._now_ns
         write = self.writer.write
 
         def cb(data: bytes) -> None:
@@ -174,7 +173,7 @@ class RecorderNode(Node):
         counted). It is queued and written by :meth:`flush_pending` — when the plant has handled the
         tick's command, or from the flush timer: off the path from a sample to its command (writing
         inline cost ~14 µs per message in the real-time loop, measured)."""
-        if not self._open:
+        if not self.writer.is_open:
             return
         try:
             data: bytes = msg if type(msg) is bytes else (
@@ -261,7 +260,6 @@ class RecorderNode(Node):
         """Close the bag (idempotent) and return its path."""
         if self.writer.is_open:
             self.flush_pending()
-            self._open = False
             self.writer.close()
             self.get_logger().info(f"bag closed: {self.path} ({sum(self.writer.counts.values())} messages)")
         return self.path
