@@ -11,7 +11,7 @@ plant:
     rate_hz: 0.0                # 0 = 1 / drive.control_period = 500 Hz
     command_hold_s: 0.02        # without a valid command: hold the last effort 20 ms (10 periods) ...
     command_ramp_s: 0.05        # ... then ramp it to zero over 50 ms (the hold's end is a watchdog trip)
-    restart_ramp_s: 0.1         # after a trip, returning commands reach full effort in >= 0.1 s (slew limit)
+    restart_ramp_s: 0.1         # after a trip, returning commands are blended in over 0.1 s (soft restart)
     command_max_age_s: 0.02     # a late command (for an earlier sample) is still applied if <= 20 ms old
     command_publishers: 1       # more publishers on /joint_commands: ERROR ...
     refuse_multiple_publishers: true  # ... and every command refused while they persist

@@ -104,11 +104,12 @@ def test_lockstep_timeout_advances_with_the_hold_then_the_watchdog_ramps_to_zero
     assert kinds[:10] == ["hold"] * 10 and kinds[10:34] == ["ramp"] * 24 and kinds[34:] == ["zero"] * 6
     assert np.all(loop.log.commanded[1:11] == [200.0, 30.0])
     assert loop.policy.trips == 1 and loop.policy.watchdog_active and np.all(drv.applied == 0.0)
-    # the controller returns: slew-limited from zero, at most 240 N m per 0.1 s = 4.8 N m per period
+    # the controller returns: soft restart from zero, the j-th period gets j/50 of the command (0.1 s)
     stamp = samples[-1].stamp
     for _ in range(5):
         stamp = loop.on_command(wall, stamp, [200.0, -30.0]).sample.stamp
-    assert loop.log.kind[-5:] == ["slew"] * 5 and np.isclose(loop.log.commanded[-1][0], 5 * 4.8)
+    assert loop.log.kind[-5:] == ["slew"] * 5
+    np.testing.assert_allclose(loop.log.commanded[-1], [200.0 * 5 / 50, -30.0 * 5 / 50], rtol=1e-12)
     assert not loop.policy.watchdog_active
 
 

@@ -261,9 +261,13 @@ def test_controller_stopped_mid_run_hold_ramp_zero_and_soft_restart(tmp_path):
     assert zero[0] == i0 + 34 and np.all(cmd[zero] == 0.0)  # ... and held at zero
     i1 = next(i for i in range(zero[0], len(kind)) if kind[i] in ("fresh", "slew", "late"))  # commands return
     assert i1 >= back - 1 and not plant.watchdog_active
-    # soft restart: from zero the base torque rises at most 240 N m per 0.1 s (4.8 N m per period)
-    steps = np.abs(np.diff(cmd[i1 - 1 :, 0]))
-    assert np.all(steps[: kind[i1:].count("slew")] <= 4.8 + 1e-9) and "slew" in kind[i1:]
+    # soft restart from zero: the j-th of its 50 periods applies j/50 of the command (|effort| <= j/50 * 240)
+    n_soft = 0
+    while kind[i1 + n_soft] == "slew":
+        n_soft += 1
+    assert n_soft == 49 and kind[i1 + 49] in ("fresh", "late")
+    j = np.arange(1, 50)
+    assert np.all(np.abs(cmd[i1 : i1 + 49, 0]) <= j / 50 * 240.0 + 1e-9)
     assert kind[-1] == "fresh" and np.max(np.abs(cmd)) <= 240.0 and pol.trips >= 1
 
 

@@ -85,7 +85,7 @@ def test_fresh_commands_pass_unchanged():
     assert p.fresh == 20 and p.trips == 0
 
 
-def test_hold_then_ramp_to_zero_then_slew_limited_restart():
+def test_hold_then_ramp_to_zero_then_soft_restart():
     p = policy(hold_s=0.02, ramp_s=0.05, restart_ramp_s=0.1)
     run_ticks(p, 0, {0: [200.0, 30.0]}, 1)
     lost = run_ticks(p, 1, {}, 40)  # the controller is gone
@@ -97,11 +97,44 @@ def test_hold_then_ramp_to_zero_then_slew_limited_restart():
     assert np.isclose(ramp[0][0], 200.0 * (1 - 1 / 25)) and p.trips == 1 and p.watchdog_active
     back = run_ticks(p, 41, {k: [200.0, -30.0] for k in range(41, 100)}, 59)
     slew = [e for e, k in back if k == "slew"]
-    # full effort in 0.1 s: at most 240 N m * 0.002 / 0.1 = 4.8 N m per period on the base
+    # 0.1 s = 50 periods from zero to the command: the j-th applied period gets j/50 of it
+    np.testing.assert_allclose(slew, [[200.0 * j / 50, -30.0 * j / 50] for j in range(1, 50)], rtol=1e-12)
     steps = np.diff(np.array([[0.0, 0.0]] + [e for e, _ in back]), axis=0)
-    assert np.all(np.abs(steps[:, 0]) <= 4.8 + 1e-9) and np.all(np.abs(steps[:, 1]) <= 0.8 + 1e-9)
-    assert len(slew) == 41 and back[41] == ([200.0, -30.0], "fresh")  # 200 / 4.8 = 41.7: caught up in the 42nd
+    assert np.all(np.abs(steps[:, 0]) <= 4.0 + 1e-9) and np.all(np.abs(steps[:, 1]) <= 0.6 + 1e-9)  # no step
+    assert back[49] == ([200.0, -30.0], "fresh") and p.slewed_periods == 49  # the command itself from the 50th
     assert not p.watchdog_active and p.trips == 1
+
+
+def test_the_soft_restart_follows_a_reversing_command_and_ends_after_restart_ramp_s():
+    """A saturating controller reversing every 5 periods: each restart period has the command's sign
+    (a gain ramp, no lag), and the command passes unchanged from the 50th period on. (The former
+    slew limit, held until the effort caught up, never caught up with it: the restart never ended,
+    the effort lagged the command by up to 0.2 s and the Megatorque's base went into a limit cycle.)"""
+    p = policy(hold_s=0.02, ramp_s=0.05, restart_ramp_s=0.1)
+    run_ticks(p, 0, {0: [240.0, 4.0]}, 1)
+    run_ticks(p, 1, {}, 40)  # tripped, at zero
+    cmds = {k: [240.0 if (k // 5) % 2 == 0 else -240.0, 4.0] for k in range(41, 141)}
+    back = run_ticks(p, 41, cmds, 100)
+    for j, (e, kind) in enumerate(back, start=1):
+        u = cmds[40 + j]
+        if j < 50:
+            assert kind == "slew" and e == pytest.approx([u[0] * j / 50, u[1] * j / 50], rel=1e-12)
+        else:
+            assert kind == "fresh" and e == u
+    assert p.slewed_periods == 49 and not p.restarting
+
+
+def test_a_trip_during_the_soft_restart_restarts_from_the_effort_it_ramped_to():
+    p = policy(hold_s=0.02, ramp_s=0.05, restart_ramp_s=0.1)
+    run_ticks(p, 0, {0: [200.0, 0.0]}, 1)
+    run_ticks(p, 1, {}, 40)
+    run_ticks(p, 41, {k: [200.0, 0.0] for k in range(41, 51)}, 10)  # 10 restart periods: 40 N m
+    lost = run_ticks(p, 51, {}, 15)  # gone again: held 10 periods, then ramping down from 40
+    assert lost[9] == ([40.0, 0.0], "hold") and lost[10][1] == "ramp" and p.trips == 2
+    e0 = lost[-1][0][0]
+    back = run_ticks(p, 66, {k: [100.0, 0.0] for k in range(66, 116)}, 50)
+    assert back[0][0][0] == pytest.approx(e0 + (100.0 - e0) / 50, rel=1e-12)  # from where the ramp left it
+    assert back[48][1] == "slew" and back[49] == ([100.0, 0.0], "fresh")
 
 
 def test_late_commands_are_applied_and_old_or_duplicate_ones_refused():

@@ -229,13 +229,26 @@ class Probe:
         want = set(names)
         self.spin_until(lambda: want <= set(self.node.get_node_names()), timeout, f"nodes {sorted(want)} in the graph")
 
-    def spin_until(self, predicate: Callable[[], bool], timeout: float, what: str = "condition") -> None:
-        """Spin until ``predicate()`` holds; :class:`LaunchTimeout` after ``timeout`` s."""
+    def spin_until(
+        self, predicate: Callable[[], bool], timeout: float, what: str = "condition", *, check_period: float = 0.02
+    ) -> None:
+        """Spin until ``predicate()`` holds; :class:`LaunchTimeout` after ``timeout`` s.
+
+        The predicate is evaluated at most once per ``check_period`` s of spinning (and once more
+        before giving up), not after every callback: a predicate that looks at everything recorded
+        so far costs more as the recording grows, and evaluated per callback it kept the probe from
+        keeping up with 500 Hz topics on a loaded machine (their history overflowed, the probe saw a
+        thinned-out recording, and a wait on "a second of samples" never ended).
+        """
         end = time.monotonic() + timeout
         while not predicate():
             if time.monotonic() > end:
                 raise LaunchTimeout(f"probe: {what} not reached within {timeout} s")
-            self.executor.spin_once(timeout_sec=0.05)
+            check = min(time.monotonic() + check_period, end)
+            while True:
+                self.executor.spin_once(timeout_sec=max(min(0.05, check - time.monotonic()), 0.0))
+                if time.monotonic() >= check:
+                    break
 
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds

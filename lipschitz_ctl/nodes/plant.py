@@ -24,8 +24,8 @@ What reaches the drive (:class:`~lipschitz_ctl.runtime.command_policy.CommandPol
 The command for the current sample, or a late one (for an earlier sample, at
 most ``command_max_age_s`` old); without either the last applied effort is
 held for ``command_hold_s``, then ramped to zero over ``command_ramp_s`` (a
-watchdog trip); after a trip, returning commands are slew-limited (full
-effort in ``restart_ramp_s``). Efforts beyond the drive's limits are
+watchdog trip); after a trip, returning commands go through a soft restart
+(blended in from the trip's effort over ``restart_ramp_s``, then unchanged). Efforts beyond the drive's limits are
 saturated and counted. A second publisher on ``/joint_commands`` is an ERROR
 on ``/diagnostics`` and, with ``refuse_multiple_publishers``, every command is
 refused while it persists (hold, then ramp to zero).
@@ -100,7 +100,7 @@ PLANT_PARAMS = (
               in_range(0.0, 10.0)),
     ParamSpec("command_ramp_s", 0.05, "then ramp it linearly to zero over this [s] (the hold's end is a trip)",
               in_range(0.0, 60.0)),
-    ParamSpec("restart_ramp_s", 0.1, "after a trip, slew returning commands: full effort in this [s]",
+    ParamSpec("restart_ramp_s", 0.1, "after a trip, blend returning commands in from the trip's effort over this [s] (soft restart)",
               in_range(0.0, 60.0)),
     ParamSpec("command_max_age_s", 0.02, "accept a late command for a sample at most this old [s]",
               in_range(0.0, 10.0)),

@@ -3,7 +3,7 @@
 What keeps the actuator safe and the loop honest lives here, testable without ROS:
 :mod:`.admission` (which stamped inputs a node accepts), :mod:`.command_policy`
 (what effort the plant applies each period: fresh, late, held, ramped to zero,
-slew-limited restart, saturation), :mod:`.health` (REP-107 style frequency and
+soft restart, saturation), :mod:`.health` (REP-107 style frequency and
 staleness status), :mod:`.ring` (bounded logs and a latency histogram) and
 :mod:`.origin` (the experiment's time origin shared by every node).
 

@@ -22,10 +22,18 @@ Each period (:meth:`CommandPolicy.effort`)
     * otherwise the last applied effort is **held** for ``hold_s``, then
       **ramped** linearly to zero over ``ramp_s`` (the moment the hold expires
       is a *watchdog trip*), then zero;
-    * after a trip, returning commands are applied through a **slew limit**
-      (each joint moves at most ``limit / restart_ramp_s`` per second) until
-      the applied effort has caught up with the command — no torque step on
-      recovery.
+    * after a trip, returning commands go through a **soft restart** of
+      ``restart_ramp_s``: over its n = ``restart_ramp_s / period`` applied
+      periods the effort blends from the effort at the trip's end e₀ (zero
+      after a full ramp) to the command, e = e₀ + (j/n)(u − e₀) in the j-th,
+      then the command passes unchanged. No torque step on recovery (a
+      constant command is reached in steps of at most |u − e₀|/n), and the
+      restart always ends after n periods. It is a gain ramp, not a slew
+      limit: a slew limit held "until the effort caught up" put a rate
+      limiter in the loop, and the Megatorque's saturating controller,
+      reversing faster than 240 N m per 0.1 s, never let it catch up — the
+      base swung ±6 rad/s, the elbow's reaction tripped its velocity limit
+      (a NaN flood in the fault suite, docs/decisions.md).
 
 With every command fresh and within limits the policy is the identity: the
 lockstep loop stays bit for bit equal to the offline simulation.
@@ -69,9 +77,10 @@ class CommandPolicy:
         self.cfg = cfg
         self.n = len(cfg.limits)
         self.limits = [float(v) for v in cfg.limits]
-        # slew per period after a trip: the full limit in restart_ramp_s (inf limits: no slew limit)
-        self._slew = [lim * cfg.period / cfg.restart_ramp_s if cfg.restart_ramp_s > 0 else math.inf
-                      for lim in self.limits]
+        # soft restart after a trip: applied periods of the blend from the trip's effort to the command
+        self._restart_ticks = max(1, round(cfg.restart_ramp_s / cfg.period)) if cfg.restart_ramp_s > 0 else 0
+        self._restart_j = 0
+        self._restart_from: list[float] = [0.0] * self.n
         self._hold_ticks = cfg.hold_s / cfg.period
         self._ramp_ticks = cfg.ramp_s / cfg.period
         self.applied = [0.0] * self.n
@@ -82,7 +91,7 @@ class CommandPolicy:
         self.current_stamp: float | None = None
         self._since = 0  # periods since the last accepted command was applied
         self._held: list[float] = [0.0] * self.n
-        self.restarting = False  # slew-limited recovery after a trip
+        self.restarting = False  # soft restart (gain ramp) after a trip
         self.tripped = False  # the hold expired and no command has come back yet
         # counters
         self.fresh = 0
@@ -167,7 +176,7 @@ class CommandPolicy:
         """The effort for the period starting now and how it was chosen.
 
         Kinds: ``fresh``, ``late`` (a command that missed its period), ``slew``
-        (recovering after a trip), ``hold``, ``ramp``, ``zero``.
+        (the soft restart after a trip; the name kept for logs and bags), ``hold``, ``ramp``, ``zero``.
         """
         cmd = self._pending
         if cmd is not None:
@@ -176,22 +185,16 @@ class CommandPolicy:
             self._since = 0
             self.tripped = False
             if self.restarting:
-                step = []
-                caught_up = True
-                for a, c, s in zip(self.applied, cmd, self._slew):
-                    if c - a > s:
-                        step.append(a + s)
-                        caught_up = False
-                    elif c - a < -s:
-                        step.append(a - s)
-                        caught_up = False
-                    else:
-                        step.append(c)
-                self.applied = step
-                self.slewed_periods += 1
-                if caught_up:
+                if self._restart_j == 0:
+                    self._restart_from = list(self.applied)
+                self._restart_j += 1
+                if self._restart_j >= self._restart_ticks:
                     self.restarting = False
+                    self.applied = cmd
                 else:
+                    w = self._restart_j / self._restart_ticks
+                    self.applied = [a + w * (c - a) for a, c in zip(self._restart_from, cmd)]
+                    self.slewed_periods += 1
                     kind = "slew"
             else:
                 self.applied = cmd
@@ -206,7 +209,8 @@ class CommandPolicy:
         if not self.tripped:
             self.tripped = True
             self.trips += 1
-            self.restarting = True
+            self.restarting = self._restart_ticks > 0
+            self._restart_j = 0
         x = (since - self._hold_ticks) / self._ramp_ticks if self._ramp_ticks > 0 else 1.0
         if x < 1.0:
             self.ramped_periods += 1

@@ -15,7 +15,7 @@ Sampling
 
 Commands (:meth:`PlantLoop.on_command`)
     Through :class:`~lipschitz_ctl.runtime.command_policy.CommandPolicy`
-    (fresh, late, refused; hold → ramp → zero; slew-limited restart), after a
+    (fresh, late, refused; hold → ramp → zero; soft restart), after a
     publisher check: more than ``command_publishers`` publishers on the
     command topic is reported and, with ``refuse_multiple_publishers``, every
     command is refused while it persists (the hold is skipped: the last

@@ -64,6 +64,7 @@ class Running:
         self.truth = self.probe.subscribe("/plant/ground_truth", mode=mode)
         self.origin = self.probe.subscribe("/plant/origin", mode=mode)
         self.diags = self.probe.subscribe("/diagnostics", mode=mode)
+        self._rows: list[tuple[float, float]] = []  # (stamp, q1) of self.truth, converted by e1()
         self.procs: dict[str, NodeProcess] = {n: g.start(n) for n in CONSUMERS}
         # the plant starts once the probe's subscriptions are matched too (its /joint_states one counted):
         # under load discovery took longer than a lockstep run's first 3 s, whose samples the probe lost
@@ -99,12 +100,19 @@ class Running:
         assert applied.size and np.all(np.abs(applied) <= LIMITS), np.abs(applied).max(axis=0)
 
     def e1(self) -> tuple[np.ndarray, np.ndarray]:
-        """(t, q1 - q_d1(t)) from the ground truth, t = stamp - t0 of the experiment's origin."""
+        """(t, q1 - q_d1(t)) from the ground truth, t = stamp - t0 of the experiment's origin.
+
+        Converts only the samples received since the last call (waits evaluate this repeatedly
+        while the recording grows by 500 samples a second).
+        """
         o = self.origin[-1][1].stamp
         t0 = o.sec + 1e-9 * o.nanosec
         lab = self.truth[0][1].layout.dim[0].label.split(",")
         i_q, i_s = lab.index("q[0]"), lab.index("stamp")
-        rows = np.array([[m.data[i_s], m.data[i_q]] for _, m in self.truth])
+        n = len(self.truth)
+        if n > len(self._rows):
+            self._rows.extend((m.data[i_s], m.data[i_q]) for _, m in self.truth[len(self._rows):n])
+        rows = np.array(self._rows[:n]).reshape(-1, 2)
         t = rows[:, 0] - t0
         return t, rows[:, 1] - 0.5 * np.sin(np.pi * t)
 
@@ -243,22 +251,20 @@ def test_a_dead_plant_makes_every_consumer_report_stale(launch):
     assert set(r.stop().values()) == {0}
 
 
-def test_a_flood_of_nan_joint_states_is_dropped_and_control_recovers(launch):
+def flood_nan_joint_states(r: Running, mode: str, n: int = 10_000) -> None:
+    """Publish ``n`` joint states with a NaN position on /joint_states (the probe's own recording of
+    that topic stopped first: it would receive the flood) and wait until every consumer counted drops."""
     from sensor_msgs.msg import JointState
 
     from msg_utils.conversions import make_joint_state
     from msg_utils.qos import topic_qos
 
-    r = Running(launch("realtime"))
-    r.wait_running()
-    r.probe.spin_until(lambda: value(r.diags, "plant", "run_time_s", 0.0) >= 3.0, 60, "3 s of run time")
-    pre = r.peak_e1(2.0, 3.0)
-    r.probe.unsubscribe("/joint_states")  # this process would receive its own flood
-    pub = r.probe.node.create_publisher(JointState, "/joint_states", topic_qos("/joint_states", "realtime"))
+    r.probe.unsubscribe("/joint_states")
+    pub = r.probe.node.create_publisher(JointState, "/joint_states", topic_qos("/joint_states", mode))
     bad = make_joint_state(["base", "elbow"], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], 0.0)
     bad.position = [math.nan, 0.0]
     r.probe.spin_for(0.3)
-    for i in range(10_000):
+    for i in range(n):
         pub.publish(bad)
         if i % 500 == 0:
             r.probe.spin_for(0.0)
@@ -266,16 +272,37 @@ def test_a_flood_of_nan_joint_states_is_dropped_and_control_recovers(launch):
     for node in CONSUMERS:
         wait_diag(r.probe, r.diags, node, lambda st: int(st[2].get("dropped.malformed", 0)) > 0, 30,
                   "the flood dropped")
-    r.spin_until_fresh_grows(500)  # control goes on after the flood ...
-    bound = max(1.5 * pre, 0.04)
 
-    def recovered() -> bool:
-        t, e = r.e1()
-        m = t >= t[-1] - 1.0
-        return np.count_nonzero(m) >= 10 and float(np.max(np.abs(e[m]))) <= bound
 
-    r.probe.spin_until(recovered, 60, f"a second of tracking within {bound:.3f} rad")  # ... and tracking recovers
-    assert latest(r.diags, "plant")[2]["drive_state"] == "active"
+def test_a_flood_of_nan_joint_states_is_dropped_and_control_goes_on(launch):
+    """Real time: every consumer drops the flood and counts it, commands keep coming, nothing beyond
+    the limits reaches the drive. (Whether tracking is back within the thesis's bound a second later
+    depends on how long the flood starved the loop of CPU on this machine: asserted in lockstep below.)"""
+    r = Running(launch("realtime"))
+    r.wait_running()
+    r.probe.spin_until(lambda: value(r.diags, "plant", "run_time_s", 0.0) >= 3.0, 60, "3 s of run time")
+    flood_nan_joint_states(r, "realtime")
+    r.spin_until_fresh_grows(500)  # control goes on after the flood
+    for node in CONSUMERS:  # nothing malformed reached a step(): the steps ran on the real samples only
+        st = latest(r.diags, node)
+        assert st is not None and float(st[2]["samples"]) > 0 and float(st[2].get("dropped.non_finite_output", 0)) == 0
+    r.assert_within_limits()
+    assert set(r.stop().values()) == {0}
+
+
+def test_tracking_recovers_after_a_flood_of_nan_joint_states(launch):
+    """Lockstep (deterministic whatever the load): the flood is dropped and counted by every consumer
+    and the arm tracks within the thesis's bound afterwards, as before it; no velocity trip."""
+    r = Running(launch("lockstep"))
+    r.probe.spin_until(lambda: r.run_time() >= 3.0, 120, "3 s of run time")
+    pre = r.peak_e1(2.0, 3.0)
+    flood_nan_joint_states(r, "lockstep")
+    t_end = r.run_time()
+    r.probe.spin_until(lambda: r.run_time() >= t_end + 3.0, 300, "3 s of run time after the flood")
+    post = r.peak_e1(t_end + 2.0, t_end + 3.0)
+    assert post < 0.04, (pre, post)  # Sec. 5.2.3's bound on the tracking error, as before the fault
+    st = latest(r.diags, "plant")
+    assert st is not None and st[2]["drive_state"] == "active"
     r.assert_within_limits()
     assert set(r.stop().values()) == {0}
 
