@@ -138,6 +138,18 @@ def test_scenario_driver_trip_threshold(arm_cfg):
     assert setup.driver({"velocity_trip_rev_s": 3.5}).velocity_trip == pytest.approx(7 * math.pi)
 
 
+def test_the_trip_message_names_the_configured_limit(arm_cfg):
+    d = arm(arm_cfg, trip=7 * math.pi)  # 3.5 rev/s (the ROS nodes' setting); it used to say "3 rev/s"
+    d.configure()
+    d.activate()
+    for _ in range(5000):
+        d.write([0.0, 40.0])
+        d.read()
+        if d.state is DriverState.ERROR:
+            break
+    assert d.state is DriverState.ERROR and "> 21.991 rad/s (3.5 rev/s)" in d.fault, d.fault
+
+
 def test_flexible_link_driver_matches_an_independent_integration():
     cfg = load_scenario_config("flexible-link")
     model = FlexibleLinkModel.from_config(cfg["model"])

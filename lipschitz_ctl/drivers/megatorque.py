@@ -80,7 +80,7 @@ class SimulatedMegatorque(LifecycleDriver):
     effort_limits
         Torque saturation [N·m] (rated 240 / 40).
     velocity_trip
-        Drive-velocity magnitude [rad/s] above which the drive trips (3 rev/s).
+        Drive-velocity magnitude [rad/s] above which the drive trips (rated: 3 rev/s).
     """
 
     def __init__(
@@ -128,7 +128,8 @@ class SimulatedMegatorque(LifecycleDriver):
             j = speeds.index(max(speeds))  # the first of the fastest joints, as numpy's argmax
             self.trip(
                 f"velocity trip: |q̇_{self.joint_names[j]}| = {abs(qd[j]):.3f} rad/s > "
-                f"{self.velocity_trip:.3f} rad/s (3 rev/s); drive disabled until reset"
+                f"{self.velocity_trip:.3f} rad/s ({self.velocity_trip / (2.0 * math.pi):.3g} rev/s); "
+                "drive disabled until reset"
             )
         return JointReading(self.t, q, qd, self.applied.copy(), truth)
 
