@@ -251,6 +251,7 @@ def test_controller_stopped_mid_run_hold_ramp_zero_and_soft_restart(tmp_path):
         kind = plant.log.kind
         cmd = plant.log.commanded
         pol = plant.policy
+        judge = loop.nodes["estimator"].judge
     # the outage: after the last command applied before `back`, hold 20 ms, ramp 50 ms, zero
     i0 = next(i for i in range(removed - 12, back) if kind[i:i + 10] == ["hold"] * 10)
     assert np.all(cmd[i0 : i0 + 10] == cmd[i0 - 1])  # held
@@ -269,6 +270,16 @@ def test_controller_stopped_mid_run_hold_ramp_zero_and_soft_restart(tmp_path):
     j = np.arange(1, 50)
     assert np.all(np.abs(cmd[i1 : i1 + 49, 0]) <= j / 50 * 240.0 + 1e-9)
     assert kind[-1] == "fresh" and np.max(np.abs(cmd)) <= 240.0 and pol.trips >= 1
+    # the estimator, from the commands and the applied efforts alone, found every period the plant
+    # did not apply the controller's command (held, ramped, zero, blended in): (5.93) paused on them.
+    # (A held 240 N m when the missed command was 240 N m too is the law's effort all the same:
+    # closed for the judge, a hold for the plant; lockstep timeouts with the controller there do that.)
+    assert judge is not None and judge.unjudged == 0
+    not_applied = sum(k not in ("fresh", "late") for k in kind[:-1])
+    saturated_holds = sum(k == "hold" and abs(c) == 240.0 for k, c in zip(kind[:-1], cmd[:-1, 0]))
+    assert not_applied > 100, not_applied
+    assert not_applied - saturated_holds <= judge.open_samples <= not_applied, (
+        judge.open_samples, not_applied, saturated_holds)
 
 
 def test_velocity_trip_latches_in_the_loop_and_resets_by_parameter(tmp_path):

@@ -8,6 +8,12 @@ sample's stamp.
 Parameter ``method``: ``adaptive`` (default, the above) or ``ls`` / ``gradient`` - identification
 by the modified least squares (5.50)-(5.53) or gradient (5.69) on the filtered base-link model
 (:mod:`lipschitz_ctl.estimation.base_link_identification`), published in the same layout.
+
+The adaptive estimator also subscribes ``/joint_commands``: (5.93) assumes the law acts, so it
+pauses on samples whose applied base effort was not the controller's command (the plant held,
+ramped, blended or cut it; :class:`~lipschitz_ctl.runtime.closed_loop.ClosedLoopJudge`).
+Parameter ``freeze_when_open_loop`` (default true) turns this off; so do commands without the
+suite's stamp (``command_format: ros2_control``), with a warning.
 """
 
 from __future__ import annotations
@@ -15,10 +21,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from msg_utils.codec import Layout
 from msg_utils.conversions import JointSample
-from msg_utils.topics import ESTIMATE
+from msg_utils.errors import MalformedMessageError
+from msg_utils.topics import ESTIMATE, JOINT_COMMANDS
 
 from ..errors import ConfigError, ValidationError
+from ..runtime.closed_loop import ClosedLoopJudge
 from ..runtime.ring import RingTable
 from .common import ParamSpec
 from .sample_consumer import SampleConsumer
@@ -26,6 +35,8 @@ from .sample_consumer import SampleConsumer
 ESTIMATOR_PARAMS = (
     ParamSpec("method", "", "estimator of the scenario's runtime ('' = its first); megatorque: adaptive (5.93) | "
               "ls (5.50)-(5.53) | gradient (5.69) identification", read_only=True),
+    ParamSpec("freeze_when_open_loop", True, "pause the adaptation on samples whose applied effort was not the "
+              "controller's command (held, ramped, blended or cut by the plant)", read_only=True),
 )
 
 
@@ -51,14 +62,43 @@ class EstimatorNode(SampleConsumer):
         self.layout = self.estimator.layout
         self.history = RingTable([("stamp", 1), ("values", len(self.layout))], max(1, log_capacity))
         self.rejected = 0
+        self.judge: ClosedLoopJudge | None = None
+        self._judged_first = False
+        if bool(self.p["freeze_when_open_loop"]) and hasattr(self.estimator, "open_loop"):
+            self.judge = ClosedLoopJudge(self.dt, joint=int(getattr(self.estimator, "law_joint", 0)))
+            self._command_layout = Layout("joint command", self.names)
+            self.sub_cmd = self.create_subscription(
+                Float64MultiArray, JOINT_COMMANDS, self._on_command, self.qos(JOINT_COMMANDS), raw=True
+            )
 
     def _make(self) -> Any:
         return self.setup.estimator(self.method, self.p)
 
     def on_new_epoch(self) -> None:
         self.estimator = self._make()
+        self._judged_first = False
+        if self.judge is not None:
+            self.judge.reset()
+
+    def _on_command(self, data: Any) -> None:  # CDR bytes (raw subscription)
+        judge = self.judge
+        if judge is None:
+            return
+        try:
+            values, stamp = self._command_layout.decode_cdr(data)
+        except MalformedMessageError as exc:
+            self.get_logger().warning(f"{JOINT_COMMANDS} without the suite's labels and stamp ({exc}): the "
+                                      "adaptation can no longer tell an open loop; freeze_when_open_loop off")
+            self.judge = None
+            self.destroy_subscription(self.sub_cmd)
+            return
+        judge.command(stamp, values.tolist())
 
     def on_sample(self, t: float, sample: JointSample) -> None:
+        if self.judge is not None:
+            self.estimator.open_loop = not self.judge.sample(sample.stamp, sample.effort.tolist(),
+                                                             first=not self._judged_first)
+            self._judged_first = True
         try:
             values = self.estimator.update(t, self.dt, sample)
         except ValidationError as exc:
@@ -70,3 +110,10 @@ class EstimatorNode(SampleConsumer):
             self.published += 1
         if self.keep_log:
             self.history.append([sample.stamp, *values.tolist()])
+
+    def health_values(self) -> dict[str, Any]:
+        out = super().health_values()
+        if self.judge is not None:
+            out.update(open_loop_samples=self.judge.open_samples,
+                       adaptation_paused=int(getattr(self.estimator, "paused", 0)))
+        return out

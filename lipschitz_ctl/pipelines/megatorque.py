@@ -67,18 +67,24 @@ class ArmEstimator:
     exactly zero effort on every joint for two samples in a row — its watchdog's zero, a tripped
     drive, hardware that is not enabled — the loop is open and the estimate is held (the windows
     still advance); it adapts again from the next sample with torque. (A single zero sample is the
-    start of every run, before the first command: not a pause.)
+    start of every run, before the first command: not a pause.) The same while ``open_loop`` is
+    set: the estimator node sets it when the base effort applied before the sample was not the
+    controller's command (:class:`~lipschitz_ctl.runtime.closed_loop.ClosedLoopJudge`: held,
+    ramped, blended or cut by the plant).
     """
 
     inner: Any
     layout: Layout = ARM_ESTIMATE
     paused: int = 0
+    open_loop: bool = False
+    #: The joint whose effort (5.79) commands: the one :class:`ClosedLoopJudge` compares.
+    law_joint: int = 0
     _zero_before: bool = False
 
     def update(self, t: float, period: float, sample: JointSample) -> FloatArray:
         """θ̂ at ``t`` from q1 and the drive velocity of ``sample``; (5.93) advanced to t + period."""
         zero = not any(sample.effort.tolist())
-        adapt = not (zero and self._zero_before)
+        adapt = not (zero and self._zero_before) and not self.open_loop
         self._zero_before = zero
         if not adapt:
             self.paused += 1
