@@ -26,7 +26,10 @@ from msg_utils import bags, conversions, topics
 
 def _run(tmp: Path, recorder: str) -> tuple[Path, dict[str, int], dict[str, int]]:
     cfg = load_scenario_config("megatorque", overrides=["sim.t_final=1.0"])
-    opts = LoopOptions(mode="lockstep", seconds=1.0, bag_dir=tmp, bag_name=recorder, recorder=recorder)
+    # two runs compared message by message: a lockstep timeout (the plant advancing on its watchdog)
+    # in either would differ; at 10 s it means a dead node, not a loaded machine (0.5 s expired once)
+    opts = LoopOptions(mode="lockstep", seconds=1.0, bag_dir=tmp, bag_name=recorder, recorder=recorder,
+                       node_overrides={"plant": {"lockstep_timeout_s": 10.0}})
     with Loop("megatorque", cfg, opts) as loop:
         plant = loop.nodes["plant"]
         calls: list[int] = []
