@@ -92,12 +92,11 @@ class EstimatorNode(SampleConsumer):
             self.judge = None
             self.destroy_subscription(self.sub_cmd)
             return
-        judge.command(stamp, values.tolist())
+        judge.command(stamp, values)
 
     def on_sample(self, t: float, sample: JointSample) -> None:
         if self.judge is not None:
-            self.estimator.open_loop = not self.judge.sample(sample.stamp, sample.effort.tolist(),
-                                                             first=not self._judged_first)
+            self.estimator.open_loop = not self.judge.sample(sample.stamp, sample.effort, first=not self._judged_first)
             self._judged_first = True
         try:
             values = self.estimator.update(t, self.dt, sample)

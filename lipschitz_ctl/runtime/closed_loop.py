@@ -31,6 +31,8 @@ from __future__ import annotations
 from collections import OrderedDict, deque
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 from ..errors import ConfigError
 
 __all__ = ["ClosedLoopJudge"]
@@ -80,7 +82,7 @@ class ClosedLoopJudge:
         self._newest = -1  # newest command stamp [ns] (-1: none yet)
         self._matched: int | None = None  # stamp of the command matched last [ns]
 
-    def command(self, stamp: float, values: Sequence[float]) -> None:
+    def command(self, stamp: float, values: Sequence[float] | np.ndarray) -> None:
         """The controller published ``values`` for the sample stamped ``stamp``."""
         ns = _ns(stamp)
         if ns <= self._newest:  # a duplicate or out of order: never a newer command
@@ -91,7 +93,7 @@ class ClosedLoopJudge:
             self._commands.popitem(last=False)
         self._judge()
 
-    def sample(self, stamp: float, effort: Sequence[float], *, first: bool = False) -> bool:
+    def sample(self, stamp: float, effort: Sequence[float] | np.ndarray, *, first: bool = False) -> bool:
         """The joint state stamped ``stamp`` reports ``effort`` applied over the period before it;
         the verdict to use now (:attr:`closed`). ``first``: the epoch's first sample (no command
         preceded it: nothing to judge)."""
