@@ -53,17 +53,26 @@ def ours(mode: str, seconds: float, bag_dir: Path, *, record: bool = True,
         return m, loop.bag
 
 
-def baseline(seconds: float, *, lockstep: bool = False) -> dict[str, Any]:
+def baseline(seconds: float, *, lockstep: bool = False, full_topology: bool = False) -> dict[str, Any]:
     """Four trivial nodes, same topology and QoS, same executor type, in one process.
 
     ``lockstep``: no timer; the trivial plant publishes sample k + 1 as soon as the
     command for sample k arrives (what the real plant does in lockstep, minus numerics),
     with the lockstep QoS, and the result is cycles per wall second.
+
+    ``full_topology``: every edge our Megatorque graph has per tick, not only the five of the issue-7
+    baseline (joint states to the three consumers, the estimate to the controller, the command to the
+    plant): also the observer's state to the controller (which then joins three inputs), the command to
+    the estimator (its adaptation freeze) and, in lockstep, ``/clock`` published by the plant to one
+    subscription (the process's shared sim-time subscription). Eight deliveries and five publications
+    per lockstep tick instead of five and four; ground truth, published only to a recorder, is left out
+    as the runs this is compared with have none.
     """
     from rclpy.clock import Clock, ClockType
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
     from rclpy.task import Future
+    from rosgraph_msgs.msg import Clock as ClockMsg
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
@@ -76,7 +85,9 @@ def baseline(seconds: float, *, lockstep: bool = False) -> dict[str, Any]:
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         plant, obs, est, ctl = (Node(n, context=ctx) for n in ("b_plant", "b_observer", "b_estimator", "b_controller"))
         q = {t: topic_qos(t, "lockstep" if lockstep else "realtime")
-             for t in ("/joint_states", "/observer/state", "/estimator/estimate", "/joint_commands")}
+             for t in ("/joint_states", "/observer/state", "/estimator/estimate", "/joint_commands", "/clock")}
+        joined = {"js", "obs", "est"} if full_topology else {"js", "est"}
+        pub_clock = plant.create_publisher(ClockMsg, "/b/clock", q["/clock"]) if full_topology and lockstep else None
         pub_js = plant.create_publisher(JointState, "/b/joint_states", q["/joint_states"])
         pub_obs = obs.create_publisher(Float64MultiArray, "/b/observer", q["/observer/state"])
         pub_est = est.create_publisher(Float64MultiArray, "/b/estimate", q["/estimator/estimate"])
@@ -95,6 +106,10 @@ def baseline(seconds: float, *, lockstep: bool = False) -> dict[str, Any]:
             m.header.stamp.nanosec = state["k"]
             state["sent"] = now
             state["k"] += 1
+            if pub_clock is not None:
+                c = ClockMsg()
+                c.clock.nanosec = state["k"]
+                pub_clock.publish(c)
             pub_js.publish(m)
             if state["k"] >= n_ticks:
                 done.set_result(True)
@@ -110,13 +125,15 @@ def baseline(seconds: float, *, lockstep: bool = False) -> dict[str, Any]:
             state["pending"].setdefault(m.header.stamp.nanosec, set()).add("js")
             join(m.header.stamp.nanosec)
 
-        def on_est(m: Any) -> None:
-            k = int(m.data[0])
-            state["pending"].setdefault(k, set()).add("est")
-            join(k)
+        def on_array(key: str) -> Any:
+            def cb(m: Any) -> None:
+                k = int(m.data[0])
+                state["pending"].setdefault(k, set()).add(key)
+                join(k)
+            return cb
 
         def join(k: int) -> None:
-            if state["pending"].get(k) == {"js", "est"}:
+            if state["pending"].get(k) == joined:
                 del state["pending"][k]
                 out = Float64MultiArray()
                 out.data = [float(k), 0.0, 0.0]
@@ -132,13 +149,26 @@ def baseline(seconds: float, *, lockstep: bool = False) -> dict[str, Any]:
         obs.create_subscription(JointState, "/b/joint_states", relay(pub_obs), q["/joint_states"])
         est.create_subscription(JointState, "/b/joint_states", relay(pub_est), q["/joint_states"])
         ctl.create_subscription(JointState, "/b/joint_states", on_js, q["/joint_states"])
-        ctl.create_subscription(Float64MultiArray, "/b/estimate", on_est, q["/estimator/estimate"])
+        ctl.create_subscription(Float64MultiArray, "/b/estimate", on_array("est"), q["/estimator/estimate"])
         plant.create_subscription(Float64MultiArray, "/b/commands", on_cmd, q["/joint_commands"])
+        if full_topology:
+            ctl.create_subscription(Float64MultiArray, "/b/observer", on_array("obs"), q["/observer/state"])
+            seen = {"commands": 0, "clock": 0}
+
+            def count(key: str) -> Any:
+                def cb(_m: Any) -> None:
+                    seen[key] += 1
+                return cb
+            est.create_subscription(Float64MultiArray, "/b/commands", count("commands"), q["/joint_commands"])
+            if lockstep:
+                ctl.create_subscription(ClockMsg, "/b/clock", count("clock"), q["/clock"])
         ex = EventsExecutor(context=ctx)
         for n in (plant, obs, est, ctl):
             ex.add_node(n)
         end = time.monotonic() + 10
-        while pub_js.get_subscription_count() < 3 and time.monotonic() < end:
+        matched = [(pub_js, 3)] + ([(pub_obs, 1), (pub_cmd, 2)] if full_topology else [])
+        matched += [(pub_clock, 1)] if pub_clock is not None else []
+        while any(p.get_subscription_count() < n for p, n in matched) and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
         c0, w0 = cpu_s(), time.perf_counter()
         if lockstep:
@@ -269,11 +299,17 @@ def _round_ratios(runs: dict[str, list[dict[str, Any]]]) -> dict[str, list[float
     out: dict[str, list[float | None]] = {k: [] for k in (
         "lockstep_ratio_to_limit", "lockstep_ratio_to_trivial", "cpu_ratio_to_limit",
         "cpu_ratio_to_limit_with_recorder", "cpu_ratio_to_trivial", "latency_ratio_to_trivial",
-        "missed_ticks_ratio_to_trivial")}
+        "missed_ticks_ratio_to_trivial", "lockstep_ratio_to_limit_full_topology",
+        "cpu_ratio_to_limit_full_topology", "cpu_ratio_to_limit_with_recorder_full_topology")}
     for i in range(len(runs["num"])):
         num, b_rt, rt, rt_rec, b_ls, ls_rec = (runs[k][i] for k in ("num", "b_rt", "rt", "rt_rec", "b_ls", "ls_rec"))
-        limit_cps = 1.0 / (1.0 / b_ls["lockstep_cycles_per_s"] + 1e-6 * num["per_tick_us"])
-        limit_cpu = b_rt["cpu_percent"] + 100.0 * 1e-6 * num["per_tick_cpu_us"] * 500.0
+        limit_cps = _limit_cps(b_ls, num)
+        limit_cpu = _limit_cpu(b_rt, num)
+        if runs.get("b_ls_full"):
+            full_cps, full_cpu = _limit_cps(runs["b_ls_full"][i], num), _limit_cpu(runs["b_rt_full"][i], num)
+            out["lockstep_ratio_to_limit_full_topology"].append(ls_rec["lockstep_cycles_per_s"] / full_cps)
+            out["cpu_ratio_to_limit_full_topology"].append(_ratio(rt.get("cpu_percent"), full_cpu))
+            out["cpu_ratio_to_limit_with_recorder_full_topology"].append(_ratio(rt_rec.get("cpu_percent"), full_cpu))
         out["lockstep_ratio_to_limit"].append(ls_rec["lockstep_cycles_per_s"] / limit_cps)
         out["lockstep_ratio_to_trivial"].append(ls_rec["lockstep_cycles_per_s"] / b_ls["lockstep_cycles_per_s"])
         out["cpu_ratio_to_limit"].append(_ratio(rt.get("cpu_percent"), limit_cpu))
@@ -282,6 +318,16 @@ def _round_ratios(runs: dict[str, list[dict[str, Any]]]) -> dict[str, list[float
         out["latency_ratio_to_trivial"].append(_ratio(rt_rec.get("latency_p99_ms"), b_rt.get("latency_p99_ms")))
         out["missed_ticks_ratio_to_trivial"].append(_ratio(rt_rec.get("missed_ticks"), b_rt.get("missed_ticks")))
     return out
+
+
+def _limit_cps(b_ls: dict[str, Any], num: dict[str, float]) -> float:
+    """The lockstep limit [cycles/s]: a trivial-node cycle plus the numerics measured alone."""
+    return 1.0 / (1.0 / b_ls["lockstep_cycles_per_s"] + 1e-6 * num["per_tick_us"])
+
+
+def _limit_cpu(b_rt: dict[str, Any], num: dict[str, float]) -> float:
+    """The real-time CPU limit [% of a core]: the trivial nodes' CPU plus the numerics' CPU at 500 Hz."""
+    return float(b_rt["cpu_percent"]) + 100.0 * 1e-6 * num["per_tick_cpu_us"] * 500.0
 
 
 def _median_of(values: list[float | None]) -> float | None:
@@ -308,18 +354,21 @@ def run(quick: bool = False) -> Any:
     # moves 1.5x between minutes (trivial lockstep 5,072 / 8,109 / 6,210 / 5,596 cycles/s in four 30-s runs
     # of one evening), so a ratio of two runs minutes apart measured the machine as much as the code.
     with tempfile.TemporaryDirectory() as tmp:
-        runs: dict[str, list[dict[str, Any]]] = {k: [] for k in ("num", "b_rt", "rt", "rt_rec", "b_ls", "ls", "ls_rec")}
+        runs: dict[str, list[dict[str, Any]]] = {
+            k: [] for k in ("num", "b_rt", "b_rt_full", "rt", "rt_rec", "b_ls", "b_ls_full", "ls", "ls_rec")}
         bag = None
         for _ in range(rounds):
             runs["num"].append(numerics_alone(min(seconds, 10.0)))
             runs["b_rt"].append(baseline(seconds))
+            runs["b_rt_full"].append(baseline(seconds, full_topology=True))
             runs["rt"].append(ours("realtime", seconds, Path(tmp), record=False)[0])
             runs["rt_rec"].append(ours("realtime", seconds, Path(tmp))[0])
             runs["b_ls"].append(baseline(seconds, lockstep=True))
+            runs["b_ls_full"].append(baseline(seconds, lockstep=True, full_topology=True))
             runs["ls"].append(ours("lockstep", seconds, Path(tmp), record=False)[0])
             m, bag = ours("lockstep", seconds, Path(tmp))
             runs["ls_rec"].append(m)
-        num, b_rt, rt, rt_rec, b_ls, ls, ls_rec = (_medians(runs[k]) for k in runs)
+        num, b_rt, b_rt_full, rt, rt_rec, b_ls, b_ls_full, ls, ls_rec = (_medians(runs[k]) for k in runs)
         per_round = _round_ratios(runs)
         from lipschitz_ctl.harness import HarnessError
 
@@ -331,10 +380,8 @@ def run(quick: bool = False) -> Any:
         rp = replay_numbers(bag) if bag is not None else {}
     load1 = os.getloadavg()
     # the physical limit: the trivial topology's cycle plus the numerics measured alone, same run
-    limit_cycle_s = 1.0 / b_ls["lockstep_cycles_per_s"] + 1e-6 * num["per_tick_us"]
-    limit_cps = 1.0 / limit_cycle_s
-    numerics_cpu_percent = 100.0 * 1e-6 * num["per_tick_cpu_us"] * 500.0  # at 500 Hz
-    limit_cpu = b_rt["cpu_percent"] + numerics_cpu_percent
+    limit_cps, limit_cpu = _limit_cps(b_ls, num), _limit_cpu(b_rt, num)
+    full_cps, full_cpu = _limit_cps(b_ls_full, num), _limit_cpu(b_rt_full, num)
     rows: list[list[Any]] = []
     for k in ("rate_hz", "tick_interval_p50_ms", "tick_interval_p99_ms", "tick_interval_max_ms", "latency_p50_ms",
               "latency_p99_ms", "latency_max_ms", "missed_ticks", "cpu_percent"):
@@ -363,6 +410,14 @@ def run(quick: bool = False) -> Any:
                  _ratio(ls_proc["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"]) or "-"])
     rows.append(["lockstep + recorder vs limit (trivial cycle + numerics; ratio: median of the rounds' own)",
                  ls_rec["lockstep_cycles_per_s"], limit_cps, _median_of(per_round["lockstep_ratio_to_limit"])])
+    rows.append(["trivial nodes, our full topology (8 edges): lockstep cycles/s, real-time CPU %",
+                 b_ls_full["lockstep_cycles_per_s"], b_rt_full["cpu_percent"], "-"])
+    rows.append(["lockstep + recorder vs the full topology's limit", ls_rec["lockstep_cycles_per_s"], full_cps,
+                 _median_of(per_round["lockstep_ratio_to_limit_full_topology"])])
+    rows.append(["real time: CPU vs the full topology's limit", rt.get("cpu_percent"), full_cpu,
+                 _median_of(per_round["cpu_ratio_to_limit_full_topology"])])
+    rows.append(["real time + recorder: CPU vs the full topology's limit", rt_rec.get("cpu_percent"), full_cpu,
+                 _median_of(per_round["cpu_ratio_to_limit_with_recorder_full_topology"])])
     for k in ("plant", "observer", "estimator", "controller"):
         rows.append([f"numerics alone: {k} [µs per tick]", num[f"{k}_us"], "-", "-"])
     rows.append(["numerics alone: all [µs per tick]", num["per_tick_us"], "-", "-"])
@@ -402,6 +457,14 @@ def run(quick: bool = False) -> Any:
         "cpu_ratio_to_limit": _median_of(per_round["cpu_ratio_to_limit"]),
         "cpu_ratio_to_limit_with_recorder": _median_of(per_round["cpu_ratio_to_limit_with_recorder"]),
         "cpu_limit_percent": limit_cpu,
+        # the same limits with the trivial nodes on every edge our graph has (baseline(full_topology=True))
+        "baseline_full_topology_lockstep_cycles_per_s": b_ls_full["lockstep_cycles_per_s"],
+        "baseline_full_topology_cpu_percent": b_rt_full["cpu_percent"],
+        "lockstep_limit_full_topology_cycles_per_s": full_cps,
+        "lockstep_ratio_to_limit_full_topology": _median_of(per_round["lockstep_ratio_to_limit_full_topology"]),
+        "cpu_ratio_to_limit_full_topology": _median_of(per_round["cpu_ratio_to_limit_full_topology"]),
+        "cpu_ratio_to_limit_with_recorder_full_topology": _median_of(
+            per_round["cpu_ratio_to_limit_with_recorder_full_topology"]),
         "latency_ratio_to_trivial": _median_of(per_round["latency_ratio_to_trivial"]),
         "missed_ticks_ratio_to_trivial": _median_of(per_round["missed_ticks_ratio_to_trivial"]),
         "per_round_ratios": per_round,
