@@ -445,19 +445,38 @@ def _joint_state_fast_layout(names: tuple[str, ...]) -> _JointStateLayout:
                              struct.Struct(f"<{n}d"))
 
 
+#: The last sample :func:`read_joint_state_cdr` decoded, with its bytes and expected names.
+_last_joint_state: tuple[bytes, tuple[str, ...], JointSample] | None = None
+
+
 def read_joint_state_cdr(data: bytes, expected_names: Sequence[str]) -> JointSample:
     """:func:`read_joint_state` of the JointState serialized in ``data`` (a ``raw=True`` subscription's bytes).
 
-    Little-endian XCDR1 is read here; anything else through ``rclpy.serialization``.
+    Little-endian XCDR1 is read here; anything else through ``rclpy.serialization``. The sample's
+    arrays are read-only: the same bytes decoded again (the next in-process subscriber of one
+    publication: the observer, estimator and controller each receive their copy) return the same
+    sample, which costs one comparison of the bytes instead of a decode.
 
     Raises
     ------
     MalformedMessageError
         As :func:`read_joint_state`, and for bytes that are not a complete JointState.
     """
-    if not _little_endian_cdr(data):
-        return read_joint_state(_deserialize(data, "JointState"), expected_names)
+    global _last_joint_state
     expected = tuple(expected_names)
+    last = _last_joint_state
+    if last is not None and last[0] == data and last[1] == expected:
+        return last[2]
+    sample = _decode_joint_state_cdr(data, expected)
+    for arr in (sample.position, sample.velocity, sample.effort):
+        arr.flags.writeable = False
+    _last_joint_state = (bytes(data), expected, sample)
+    return sample
+
+
+def _decode_joint_state_cdr(data: bytes, expected: tuple[str, ...]) -> JointSample:
+    if not _little_endian_cdr(data):
+        return read_joint_state(_deserialize(data, "JointState"), expected)
     fast = _joint_state_fast_layout(expected)
     if len(data) == fast.size and data[fast.names_start:fast.names_end] == fast.names_cdr:
         # this package's own layout (frame_id "", the expected names, zero padding): fixed offsets

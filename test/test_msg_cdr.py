@@ -304,3 +304,28 @@ def test_layout_decode_cdr_reads_by_name_and_refuses_as_decode(rng):
     assert outcomes == ["read", "read", "raised", "raised", "raised", "raised"]
     with pytest.raises(MalformedMessageError, match="cannot be deserialized"):
         lay.decode_cdr(b"\x00\x01\x00\x00\x05")
+
+
+def test_the_same_joint_state_bytes_decode_once_for_every_in_process_subscriber(rng):
+    """Three subscribers of one publication get equal bytes: the second and third read reuse the first
+    sample (read-only arrays, so no subscriber can change another's); other bytes or other expected
+    names are decoded afresh, and a refused message is refused every time."""
+    pos, vel, eff = rng.normal(size=(3, 2))
+    data = cv.joint_state_cdr(NAMES, pos, vel, eff, 1.25)
+    first = cv.read_joint_state_cdr(data, NAMES)
+    again = cv.read_joint_state_cdr(bytes(bytearray(data)), NAMES)  # an equal, distinct bytes object
+    assert again is first
+    for arr in (first.position, first.velocity, first.effort):
+        assert not arr.flags.writeable
+        with pytest.raises(ValueError, match="read-only"):
+            arr[0] = 0.0
+    swapped = cv.read_joint_state_cdr(data, NAMES[::-1])
+    assert swapped is not first and swapped.names == NAMES[::-1]
+    np.testing.assert_array_equal(swapped.position, pos[::-1])
+    other = cv.read_joint_state_cdr(cv.joint_state_cdr(NAMES, pos, vel, eff, 1.252), NAMES)
+    assert other is not first and other.stamp != first.stamp
+    np.testing.assert_array_equal(other.position, pos)
+    bad = cv.joint_state_cdr(NAMES, [np.nan, 0.0], vel, eff, 1.254)
+    for _ in range(2):
+        with pytest.raises(MalformedMessageError, match="NaN"):
+            cv.read_joint_state_cdr(bad, NAMES)
