@@ -326,6 +326,24 @@ def joint_state_cdr(
         As :func:`make_joint_state`: arrays whose length differs from the names' (effort may be empty).
     """
     n = len(names)
+    if not frame_id and len(position) == n and len(velocity) == n and len(effort) == n:
+        # this package's own layout: one precompiled pack (the general path below gives the same bytes)
+        pos = position.tolist() if isinstance(position, np.ndarray) else position
+        vel = velocity.tolist() if isinstance(velocity, np.ndarray) else velocity
+        eff = effort.tolist() if isinstance(effort, np.ndarray) else effort
+        key = names if type(names) is tuple else tuple(names)
+        packer, names_cdr = _joint_state_packer(key)
+        try:
+            return packer.pack(CDR_LE_HEADER, *sec_to_stamp_fields(stamp), names_cdr, n, *pos, n, *vel, n, *eff)
+        except struct.error:
+            pass  # not floats: the general path says which
+    return _joint_state_cdr_general(names, position, velocity, effort, stamp, frame_id)
+
+
+def _joint_state_cdr_general(names: Sequence[str], position: Sequence[float] | FloatArray,
+                             velocity: Sequence[float] | FloatArray, effort: Sequence[float] | FloatArray,
+                             stamp: float, frame_id: str) -> bytes:
+    n = len(names)
     fields = []
     for label, arr in (("position", position), ("velocity", velocity), ("effort", effort)):
         if len(arr) != n and not (label == "effort" and len(arr) == 0):
@@ -430,7 +448,7 @@ def _joint_state_fast_layout(names: tuple[str, ...]) -> _JointStateLayout:
     n = len(names)
     names_cdr = _joint_state_names_cdr("", names)
     start = _HDR + _STAMP.size
-    r = _Reader(joint_state_cdr(names, [0.0] * n, [0.0] * n, [0.0] * n, 0.0))
+    r = _Reader(_joint_state_cdr_general(names, [0.0] * n, [0.0] * n, [0.0] * n, 0.0, ""))
     r.off = start + len(names_cdr)
     counts, offsets = [], []
     for _ in range(3):
@@ -447,6 +465,22 @@ def _joint_state_fast_layout(names: tuple[str, ...]) -> _JointStateLayout:
 
 #: The last sample :func:`read_joint_state_cdr` decoded, with its bytes and expected names.
 _last_joint_state: tuple[bytes, tuple[str, ...], JointSample] | None = None
+
+
+@lru_cache(maxsize=64)
+def _joint_state_packer(names: tuple[str, ...]) -> tuple[struct.Struct, bytes]:
+    """One ``struct`` for :func:`joint_state_cdr` with frame_id "" and full-length arrays, and the
+    constant bytes it starts with after the stamp (frame_id and names): header, stamp, those bytes,
+    then count and values of each array at the offsets of :func:`_joint_state_fast_layout`."""
+    lay = _joint_state_fast_layout(tuple(str(v) for v in names))
+    n = len(names)
+    fmt = [f"<{_HDR}siI{lay.names_end - lay.names_start}s"]
+    off = lay.names_end
+    for count_at, values_at in zip(lay.count_offsets, lay.offsets):
+        fmt.append(f"{count_at - off}xI{values_at - count_at - 4}x{n}d")
+        off = values_at + 8 * n
+    fmt.append(f"{lay.size - off}x")
+    return struct.Struct("".join(fmt)), lay.names_cdr
 
 
 def read_joint_state_cdr(data: bytes, expected_names: Sequence[str]) -> JointSample:
