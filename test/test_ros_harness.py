@@ -95,10 +95,12 @@ def test_lockstep_is_deterministic(lockstep_runs):
     assert origins[0] != origins[1]  # ... and different epoch ids
 
 
-def test_sim_time_nodes_share_one_clock_subscription_and_follow_clock(lockstep_runs):
-    """harness/sim_time.py: one TimeSource subscription in the process, every node's clock at the last /clock."""
+def test_sim_time_nodes_are_driven_by_the_plant_and_follow_clock(lockstep_runs):
+    """harness/sim_time.py: no /clock subscription left in the process (the plant sets the clocks as it
+    publishes) and every node's clock at the last /clock (test_bag_counts_with_third_party_readers: /clock
+    is still published, once per sample)."""
     for run in lockstep_runs["runs"]:
-        assert run["clock_subscriptions"] == 1  # plant, observer, estimator, controller: one TimeSource
+        assert run["clock_subscriptions"] == 0  # plant, observer, estimator, controller: no TimeSource subscribed
         assert run["last_stamp_ns"] == 998_000_000
         clocks = {name: ns for name, ns in run["clocks_ns"].items() if name != "recorder"}
         assert clocks == dict.fromkeys(("plant", "observer", "estimator", "controller"), run["last_stamp_ns"])

@@ -29,7 +29,7 @@ from ..runtime.registry import get_runtime
 from .intra_recorder import IntraProcessTap
 from .params import as_overrides, node_parameters
 from .ros_env import ros_context
-from .sim_time import share_sim_time
+from .sim_time import drive_sim_time, share_sim_time
 
 #: Where the recorder runs and how it gets the messages (:attr:`LoopOptions.recorder`).
 RECORDER_CHOICES = ("inprocess", "dds", "process")
@@ -194,8 +194,12 @@ class Loop:
                             self.tap.attach(node)
                     self.nodes["plant"].idle_hooks.append(rec.flush_pending)  # writes off the sample->command path
                 self.bag = self.nodes["recorder"].path
-            if lock:  # one /clock subscription for every sim-time node of the process (harness/sim_time.py)
-                self.clock_subscriptions = share_sim_time(list(self.nodes.values()))
+            if lock:  # the plant sets the process's sim-time clocks as it publishes /clock (harness/sim_time.py)
+                set_time = drive_sim_time(list(self.nodes.values()))
+                if set_time is not None:
+                    self.nodes["plant"].clock_hooks.append(set_time)
+                else:  # another rclpy: one /clock subscription for all of them
+                    self.clock_subscriptions = share_sim_time(list(self.nodes.values()))
             self.executor = EventsExecutor(context=self.context)
             for node in self.nodes.values():
                 self.executor.add_node(node)

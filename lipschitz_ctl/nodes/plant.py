@@ -204,6 +204,10 @@ class PlantNode(SuiteNode, LifecycleNode):
         #: then idle until the next tick — where work that must not delay a sample's command goes (the
         #: in-process recorder writes its queue here). Lockstep: after the next sample went out.
         self.idle_hooks: list[Callable[[], None]] = []
+        #: Lockstep: called with each ``/clock`` time [ns] right after it is published, before the sample
+        #: stamped with it (the in-process harness sets its nodes' sim-time clocks here instead of
+        #: delivering ``/clock`` to them over DDS: :func:`lipschitz_ctl.harness.sim_time.drive_sim_time`).
+        self.clock_hooks: list[Callable[[int], None]] = []
         self.loop = self._new_loop()
         self.epoch = new_epoch(self.scenario)
         from rclpy.task import Future
@@ -523,7 +527,10 @@ class PlantNode(SuiteNode, LifecycleNode):
             origin.frame_id = self.epoch
             self.pub_origin.publish(origin)
         if self.pub_clock is not None:
-            self.pub_clock.publish(stamp_cdr(*sec_to_stamp_fields(stamp)))  # rosgraph_msgs/Clock as CDR bytes
+            sec, nanosec = sec_to_stamp_fields(stamp)
+            self.pub_clock.publish(stamp_cdr(sec, nanosec))  # rosgraph_msgs/Clock as CDR bytes
+            for hook in self.clock_hooks:
+                hook(sec * 1_000_000_000 + nanosec)
         r = sample.reading
         msg_state = joint_state_cdr(self.names, r.position, r.velocity, r.effort, stamp)
         published = time.perf_counter()
