@@ -382,9 +382,28 @@ def array_cdr(labels: Sequence[str], values: Sequence[float] | FloatArray, stamp
     MalformedMessageError
         As :func:`make_array`.
     """
+    key = labels if type(labels) is tuple else tuple(labels)
+    if type(values) is list or type(values) is tuple:
+        fast: Sequence[float] = values
+    elif isinstance(values, np.ndarray) and values.ndim == 1:
+        fast = values.tolist()
+    else:
+        fast = ()
+    if len(fast) == len(key) and key:
+        head, packer = _array_packer(key)
+        try:
+            return head + packer.pack(*fast, stamp)  # struct converts as float() does, or raises
+        except struct.error:
+            pass  # not numbers: the general path below says which
     vals = _array_values(labels, values, stamp)
-    head = _array_layout_cdr(_checked_labels(tuple(labels)), len(vals))
+    head = _array_layout_cdr(_checked_labels(key), len(vals))
     return head + struct.pack(f"<{len(vals)}d", *vals)
+
+
+@lru_cache(maxsize=256)
+def _array_packer(labels: tuple[str, ...]) -> tuple[bytes, struct.Struct]:
+    """The layout bytes of a labelled array of ``labels`` and the ``struct`` of its data (values + stamp)."""
+    return _array_layout_cdr(_checked_labels(labels), len(labels) + 1), struct.Struct(f"<{len(labels) + 1}d")
 
 
 class _Reader:
