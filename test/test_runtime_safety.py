@@ -13,7 +13,7 @@ from lipschitz_ctl.runtime.admission import AdmissionPolicy, InputGate
 from lipschitz_ctl.runtime.command_policy import CommandPolicy, CommandPolicyConfig
 from lipschitz_ctl.runtime.health import OK, STALE, WARN, DropWindow, FrequencyStatus, Status, worst
 from lipschitz_ctl.runtime.origin import OriginTracker
-from lipschitz_ctl.runtime.ring import LatencyHistogram, RingTable
+from lipschitz_ctl.runtime.ring import ROW_BLOCK, LatencyHistogram, RingTable
 
 DT = 0.002
 
@@ -229,6 +229,37 @@ def test_ring_table_keeps_the_last_rows_in_order():
         r.append([k, 2 * k, 3 * k])
     assert len(r) == 4 and r.dropped == 6
     assert r.column("t").tolist() == [6, 7, 8, 9] and r.column("x")[:, 1].tolist() == [18, 21, 24, 27]
+
+
+@pytest.mark.parametrize("capacity", [1, 5, ROW_BLOCK, ROW_BLOCK + 3, 1000])
+def test_ring_table_reads_every_row_appended_across_blocks_and_wraps(rng, capacity):
+    """Rows are written into the array a block at a time: reads at any point (inside a block, at its
+    edge, after the ring wrapped several times) give exactly the last ``capacity`` rows appended."""
+    r = RingTable([("t", 1), ("x", 3)], capacity=capacity)
+    ref: list[list[float]] = []
+    for k in range(5 * ROW_BLOCK + 7):
+        row = rng.normal(size=4).tolist()
+        r.append(row)
+        ref.append(row)
+        if k % 29 == 0 or k in (ROW_BLOCK - 1, ROW_BLOCK, 2 * ROW_BLOCK + 1):
+            assert np.array_equal(r.rows(), np.array(ref[-capacity:]))
+    assert np.array_equal(r.rows(), np.array(ref[-capacity:]))
+    assert len(r) == min(len(ref), capacity) and r.dropped == max(0, len(ref) - capacity)
+    assert np.array_equal(r.column("x"), np.array(ref[-capacity:])[:, 1:])
+
+
+def test_ring_table_refuses_a_row_of_the_wrong_width_and_marks_non_numbers():
+    r = RingTable([("t", 1), ("x", 2)], capacity=10)
+    r.append([0.0, 1.0, 2.0])
+    with pytest.raises(ValueError, match=r"a row of 2 values for a table of 3 columns \['t', 'x'\]"):
+        r.append([1.0, 2.0])
+    assert len(r) == 1  # nothing appended
+    r.append([1.0, "x", 3.0])  # type: ignore[list-item]
+    r.append([2.0, 4.0, 6.0])
+    with pytest.raises(ValueError, match="1 of the last 3 rows appended to the table were not numbers"):
+        r.rows()
+    rows = r.rows()  # the others as given, the bad one NaN
+    assert rows[0].tolist() == [0.0, 1.0, 2.0] and np.isnan(rows[1]).all() and rows[2].tolist() == [2.0, 4.0, 6.0]
 
 
 def test_latency_histogram_matches_numpy_percentiles(rng):

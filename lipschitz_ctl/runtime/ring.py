@@ -18,8 +18,17 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
+#: Rows :class:`RingTable` collects before it writes them into its array in one assignment.
+ROW_BLOCK = 64
+
+
 class RingTable:
     """Rows of ``width`` floats; the last ``capacity`` are kept (oldest overwritten).
+
+    Rows are collected in blocks of :data:`ROW_BLOCK` and written into the preallocated array in one
+    assignment (one numpy conversion of a 17-float list cost ~3.4 µs per row, four rows per lockstep
+    tick; a block costs ~0.4 µs per row); every read writes the open block first, so what is read is
+    always every row appended.
 
     Parameters
     ----------
@@ -42,11 +51,60 @@ class RingTable:
         self.capacity = int(capacity)
         self._data = np.empty((self.capacity, self.width))
         self.appended = 0  # rows ever appended
+        self._written = 0  # ... of which in _data
+        self._block: list[Sequence[float]] = []
 
     def append(self, row: Sequence[float]) -> None:
-        """Append one row of exactly :attr:`width` floats."""
-        self._data[self.appended % self.capacity] = row
+        """Append one row of exactly :attr:`width` floats.
+
+        A list is kept as it is until its block is written (the callers build a fresh one per row);
+        any other sequence is copied.
+
+        Raises
+        ------
+        ValueError
+            If the row does not have :attr:`width` values (nothing appended); or, when a block is
+            written, if rows of it are not numbers (they are kept as NaN rows, the others as given).
+        """
+        if len(row) != self.width:
+            raise ValueError(f"a row of {len(row)} values for a table of {self.width} columns "
+                             f"{[name for name, _ in self.columns]}")
+        block = self._block
+        block.append(row if type(row) is list else list(row))
         self.appended += 1
+        if len(block) >= ROW_BLOCK:
+            self._write_block()
+
+    def _write_block(self) -> None:
+        block, self._block = self._block, []
+        if not block:
+            return
+        try:
+            rows = np.array(block, dtype=float)
+        except (TypeError, ValueError):
+            rows = np.full((len(block), self.width), np.nan)
+            bad = 0
+            for i, row in enumerate(block):
+                try:
+                    rows[i] = row
+                except (TypeError, ValueError):
+                    rows[i] = np.nan  # the assignment may have stopped half-way
+                    bad += 1
+            self._store(rows)
+            raise ValueError(f"{bad} of the last {len(block)} rows appended to the table were not numbers "
+                             "(kept as NaN rows)") from None
+        self._store(rows)
+
+    def _store(self, rows: FloatArray) -> None:
+        """Write ``rows`` (the oldest first) after the rows already in the array, wrapping around."""
+        cap = self.capacity
+        m = len(rows)
+        keep = rows[m - cap:] if m > cap else rows
+        start = (self._written + m - len(keep)) % cap
+        first = min(len(keep), cap - start)
+        self._data[start:start + first] = keep[:first]
+        self._data[:len(keep) - first] = keep[first:]
+        self._written += m
 
     def __len__(self) -> int:
         return min(self.appended, self.capacity)
@@ -58,6 +116,7 @@ class RingTable:
 
     def rows(self) -> FloatArray:
         """The kept rows, oldest first (a copy)."""
+        self._write_block()
         n = len(self)
         if self.appended <= self.capacity:
             return self._data[:n].copy()
