@@ -60,13 +60,14 @@ def baseline(seconds: float, *, lockstep: bool = False, full_topology: bool = Fa
     command for sample k arrives (what the real plant does in lockstep, minus numerics),
     with the lockstep QoS, and the result is cycles per wall second.
 
-    ``full_topology``: every edge our Megatorque graph has per tick, not only the five of the issue-7
-    baseline (joint states to the three consumers, the estimate to the controller, the command to the
-    plant): also the observer's state to the controller (which then joins three inputs), the command to
-    the estimator (its adaptation freeze) and, in lockstep, ``/clock`` published by the plant to one
-    subscription (the process's shared sim-time subscription). Eight deliveries and five publications
-    per lockstep tick instead of five and four; ground truth, published only to a recorder, is left out
-    as the runs this is compared with have none.
+    ``full_topology``: the per-tick traffic our Megatorque graph has beyond the five deliveries of the
+    issue-7 baseline (joint states to the three consumers, the estimate to the controller, the command
+    to the plant): the command to the estimator too (its adaptation freeze) and, in lockstep, ``/clock``
+    published every tick (to no subscriber in the process: the harness's plant sets its nodes' clocks
+    itself, ``harness/sim_time.py``). Six deliveries and five publications per lockstep tick instead
+    of five and four. Like ours, the observer's output has no subscriber (the adaptive law (5.79)
+    takes the joint states and the estimate); ground truth, published only to a recorder, is left out
+    as the runs without the recorder have none.
     """
     from rclpy.clock import Clock, ClockType
     from rclpy.experimental import EventsExecutor
@@ -86,7 +87,6 @@ def baseline(seconds: float, *, lockstep: bool = False, full_topology: bool = Fa
         plant, obs, est, ctl = (Node(n, context=ctx) for n in ("b_plant", "b_observer", "b_estimator", "b_controller"))
         q = {t: topic_qos(t, "lockstep" if lockstep else "realtime")
              for t in ("/joint_states", "/observer/state", "/estimator/estimate", "/joint_commands", "/clock")}
-        joined = {"js", "obs", "est"} if full_topology else {"js", "est"}
         pub_clock = plant.create_publisher(ClockMsg, "/b/clock", q["/clock"]) if full_topology and lockstep else None
         pub_js = plant.create_publisher(JointState, "/b/joint_states", q["/joint_states"])
         pub_obs = obs.create_publisher(Float64MultiArray, "/b/observer", q["/observer/state"])
@@ -133,7 +133,7 @@ def baseline(seconds: float, *, lockstep: bool = False, full_topology: bool = Fa
             return cb
 
         def join(k: int) -> None:
-            if state["pending"].get(k) == joined:
+            if state["pending"].get(k) == {"js", "est"}:
                 del state["pending"][k]
                 out = Float64MultiArray()
                 out.data = [float(k), 0.0, 0.0]
@@ -152,22 +152,16 @@ def baseline(seconds: float, *, lockstep: bool = False, full_topology: bool = Fa
         ctl.create_subscription(Float64MultiArray, "/b/estimate", on_array("est"), q["/estimator/estimate"])
         plant.create_subscription(Float64MultiArray, "/b/commands", on_cmd, q["/joint_commands"])
         if full_topology:
-            ctl.create_subscription(Float64MultiArray, "/b/observer", on_array("obs"), q["/observer/state"])
-            seen = {"commands": 0, "clock": 0}
+            seen = {"commands": 0}
 
-            def count(key: str) -> Any:
-                def cb(_m: Any) -> None:
-                    seen[key] += 1
-                return cb
-            est.create_subscription(Float64MultiArray, "/b/commands", count("commands"), q["/joint_commands"])
-            if lockstep:
-                ctl.create_subscription(ClockMsg, "/b/clock", count("clock"), q["/clock"])
+            def on_command_seen(_m: Any) -> None:
+                seen["commands"] += 1
+            est.create_subscription(Float64MultiArray, "/b/commands", on_command_seen, q["/joint_commands"])
         ex = EventsExecutor(context=ctx)
         for n in (plant, obs, est, ctl):
             ex.add_node(n)
         end = time.monotonic() + 10
-        matched = [(pub_js, 3)] + ([(pub_obs, 1), (pub_cmd, 2)] if full_topology else [])
-        matched += [(pub_clock, 1)] if pub_clock is not None else []
+        matched = [(pub_js, 3), (pub_est, 1), (pub_cmd, 2 if full_topology else 1)]
         while any(p.get_subscription_count() < n for p, n in matched) and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
         c0, w0 = cpu_s(), time.perf_counter()
@@ -410,7 +404,8 @@ def run(quick: bool = False) -> Any:
                  _ratio(ls_proc["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"]) or "-"])
     rows.append(["lockstep + recorder vs limit (trivial cycle + numerics; ratio: median of the rounds' own)",
                  ls_rec["lockstep_cycles_per_s"], limit_cps, _median_of(per_round["lockstep_ratio_to_limit"])])
-    rows.append(["trivial nodes, our full topology (8 edges): lockstep cycles/s, real-time CPU %",
+    rows.append(["trivial nodes, our full topology (+ command to the estimator, + /clock): lockstep cycles/s, "
+                 "real-time CPU %",
                  b_ls_full["lockstep_cycles_per_s"], b_rt_full["cpu_percent"], "-"])
     rows.append(["lockstep + recorder vs the full topology's limit", ls_rec["lockstep_cycles_per_s"], full_cps,
                  _median_of(per_round["lockstep_ratio_to_limit_full_topology"])])
