@@ -28,7 +28,7 @@ class RingTable:
     Rows are collected in blocks of :data:`ROW_BLOCK` and written into the preallocated array in one
     assignment (one numpy conversion of a 17-float list cost ~3.4 µs per row, four rows per lockstep
     tick; a block costs ~0.4 µs per row); every read writes the open block first, so what is read is
-    always every row appended.
+    always every row appended. Not thread-safe (the nodes append and read on one executor thread).
 
     Parameters
     ----------
