@@ -49,10 +49,13 @@ def lockstep_runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("lockstep")
     cfg = mt_cfg()
     out = []
-    for i in range(2):
-        with run_loop("megatorque", cfg, tmp, f"run{i}") as loop:
+    for i in range(3):  # run 2: every message over DDS (intra_process off)
+        with run_loop("megatorque", cfg, tmp, f"run{i}", intra_process=i < 2) as loop:
             loop.run()
+            delivery = loop.delivery
             out.append({
+                "delivered": dict(delivery.delivered) if delivery is not None else None,
+                "sent_over_dds": dict(delivery.sent_over_dds) if delivery is not None else None,
                 "trace": trace_from_logs(run_logs(loop), cfg),
                 "timing": timing_metrics(loop),
                 "published": loop.published_counts(),
@@ -76,11 +79,10 @@ def test_lockstep_equals_offline_simulation(lockstep_runs):
     assert all(not d for d in timing["dropped"].values())
 
 
-def test_lockstep_is_deterministic(lockstep_runs):
-    a, b = (r["bag"] for r in lockstep_runs["runs"])
-    streams = []
-    origins = []
-    for bag in (a, b):
+def _per_tick_streams(bag_paths):
+    """Each bag's messages per topic (without /diagnostics: wall-clock rates inside) and its origins."""
+    streams, origins = [], []
+    for bag in bag_paths:
         s: dict[str, list[bytes]] = {}
         for m in bags.iter_raw(bag):
             if m.topic == "/plant/origin":  # t0 = 0 in both, but each run is a new epoch (its id differs)
@@ -88,11 +90,77 @@ def test_lockstep_is_deterministic(lockstep_runs):
             elif m.topic != "/diagnostics":  # wall-clock rates inside
                 s.setdefault(m.topic, []).append(m.data)
         streams.append(s)
+    return streams, origins
+
+
+def test_lockstep_is_deterministic(lockstep_runs):
+    streams, origins = _per_tick_streams(r["bag"] for r in lockstep_runs["runs"][:2])
     assert streams[0].keys() == streams[1].keys() and len(streams[0]) == 6
     for topic in streams[0]:
         assert streams[0][topic] == streams[1][topic], topic
     assert len(origins) == 2 and origins[0][4:12] == origins[1][4:12] == bytes(8)  # CDR: stamp 0 s 0 ns
     assert origins[0] != origins[1]  # ... and different epoch ids
+
+
+def test_in_process_delivery_carries_estimate_and_command_and_changes_no_byte(lockstep_runs):
+    """harness/intra_delivery.py: the 500 estimates reach the controller and the 500 commands the plant
+    and the estimator in-process (nothing of theirs over DDS; the observer's output, which no node in
+    the process subscribes to, over DDS for the bag's sake); the bag is byte for byte the one of the
+    same run with every message over DDS."""
+    runs = lockstep_runs["runs"]
+    for run in runs[:2]:
+        assert run["delivered"] == {"/estimator/estimate": 500, "/observer/state": 0, "/joint_commands": 1000}
+        assert run["sent_over_dds"] == {"/estimator/estimate": 0, "/observer/state": 500, "/joint_commands": 0}
+    assert runs[2]["delivered"] is None
+    streams, _ = _per_tick_streams([runs[0]["bag"], runs[2]["bag"]])
+    assert streams[0].keys() == streams[1].keys() and len(streams[0]) == 6
+    for topic in streams[0]:
+        assert streams[0][topic] == streams[1][topic], topic
+    for key in ("last_stamp_ns", "published"):
+        assert runs[0][key] == runs[2][key], key
+    sim = [{k: v for k, v in run["clocks_ns"].items() if k != "recorder"} for run in (runs[0], runs[2])]  # wall
+    assert sim[0] == sim[1]
+
+
+def test_a_subscriber_in_another_process_gets_the_commands_over_dds(tmp_path):
+    """A subscriber outside the served ones (here a node of another context: its own DDS participant, as
+    another process is) switches the command topic to DDS: it receives every command, the plant and the
+    estimator get theirs from DDS too, and the run is still the offline simulation."""
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+
+    from lipschitz_ctl.harness.ros_env import ros_context
+    from lipschitz_ctl.scenarios.megatorque import run_closed_loop
+    from msg_utils.qos import topic_qos
+
+    cfg = mt_cfg(0.4)
+    with ros_context() as other_ctx:
+        outsider = Node("outsider", context=other_ctx)
+        got: list[bytes] = []
+        outsider.create_subscription(Float64MultiArray, "/joint_commands", got.append,
+                                     topic_qos("/joint_commands", "lockstep", depth=400), raw=True)  # read after
+        from rclpy.experimental import EventsExecutor
+
+        other = EventsExecutor(context=other_ctx)
+        other.add_node(outsider)
+        with run_loop("megatorque", cfg, tmp_path, "outsider", seconds=0.4, record=False) as loop:
+            ctl = loop.nodes["controller"]
+            loop.spin_until(lambda: ctl.pub.get_subscription_count() >= 3, 15.0, "the outsider's discovery")
+            loop.run()
+            delivery = loop.delivery
+            assert delivery.sent_over_dds["/joint_commands"] == 200 and delivery.delivered["/joint_commands"] == 0
+            assert delivery.delivered["/estimator/estimate"] == 200  # nobody outside listens to the estimate
+            tr = trace_from_logs(run_logs(loop), cfg)
+            judge = loop.nodes["estimator"].judge
+            assert judge is not None and judge.open_samples == 0
+        end = __import__("time").monotonic() + 10.0
+        while len(got) < 200 and __import__("time").monotonic() < end:
+            other.spin_once(timeout_sec=0.05)
+        other.shutdown()
+        outsider.destroy_node()
+    assert len(got) == 200
+    off = run_closed_loop(cfg, "adaptive")
+    assert np.array_equal(tr.tau_cmd, off.tau_cmd) and np.array_equal(tr.q, off.q)
 
 
 def test_sim_time_nodes_are_driven_by_the_plant_and_follow_clock(lockstep_runs):

@@ -44,6 +44,7 @@ class IntraProcessTap:
         self._topics = frozenset(recorder.topics)
         self._nodes: list[Any] = []
         self._wrapped: list[Any] = []
+        self._before: dict[int, dict[str, Any]] = {}  # id(publisher) -> its own attributes before the wrap
         recorder.local_publishers = self.local_publishers
 
     def attach(self, node: Any) -> None:
@@ -61,10 +62,14 @@ class IntraProcessTap:
         self._nodes.append(node)
 
     def detach(self) -> None:
-        """Unwrap every publisher and ``create_publisher`` (idempotent)."""
+        """Unwrap every publisher and ``create_publisher`` (idempotent): what they were before (another
+        wrapper, e.g. :class:`~lipschitz_ctl.harness.intra_delivery.IntraProcessDelivery`'s, or rclpy's)."""
         for pub in self._wrapped:
-            pub.__dict__.pop("publish", None)
-            pub.__dict__.pop("get_subscription_count", None)
+            for name, before in self._before.pop(id(pub), {}).items():
+                if before is None:
+                    pub.__dict__.pop(name, None)
+                else:
+                    pub.__dict__[name] = before
         for node in self._nodes:
             node.__dict__.pop("create_publisher", None)
         self._wrapped.clear()
@@ -76,8 +81,9 @@ class IntraProcessTap:
 
     def _wrap(self, pub: Any) -> None:
         topic = pub.topic_name
-        if topic not in self._topics or "publish" in pub.__dict__:
+        if topic not in self._topics or id(pub) in self._before:
             return
+        self._before[id(pub)] = {name: pub.__dict__.get(name) for name in ("publish", "get_subscription_count")}
         send: Callable[[Any], None] = pub.publish
         record = self.recorder.record
 

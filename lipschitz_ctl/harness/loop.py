@@ -26,6 +26,7 @@ from ..nodes.observer import ObserverNode
 from ..nodes.plant import PlantNode
 from ..nodes.recorder import RecorderNode, default_bag_name
 from ..runtime.registry import get_runtime
+from .intra_delivery import IntraProcessDelivery
 from .intra_recorder import IntraProcessTap
 from .params import as_overrides, node_parameters
 from .ros_env import ros_context
@@ -96,6 +97,10 @@ class LoopOptions:
     #: publishers; ~110-130 µs more per lockstep cycle); ``process``: the colcon ``recorder``
     #: executable as its own process (:class:`~lipschitz_ctl.harness.recorder_process.RecorderProcess`).
     recorder: str = "inprocess"
+    #: Hand the estimate, the observer's state and the command to this process's subscribers directly,
+    #: run to completion after the publishing callback (:mod:`~lipschitz_ctl.harness.intra_delivery`;
+    #: the joint states still cross DDS once per sample). False: every message over DDS.
+    intra_process: bool = True
 
 
 class Loop:
@@ -123,6 +128,7 @@ class Loop:
         self.executor: Any = None
         self.bag: Path | None = None
         self.tap: IntraProcessTap | None = None
+        self.delivery: IntraProcessDelivery | None = None
         #: Lockstep: TimeSource subscriptions to /clock in this process (1 when shared).
         self.clock_subscriptions = 0
         self.wall_s = 0.0
@@ -168,6 +174,9 @@ class Loop:
                     **kw, keep_log=True, log_capacity=cap, parameter_overrides=self._params("estimator", common)
                 )
             self.nodes["controller"] = ControllerNode(**kw, parameter_overrides=self._params("controller", common))
+            if self.opts.intra_process:  # before the recorder's tap, which then records what it delivers
+                self.delivery = IntraProcessDelivery()
+                self.delivery.attach(self.nodes.values())
             if self.opts.record:
                 name = self.opts.bag_name or default_bag_name(f"{self.scenario}-{self.opts.mode}")
                 rec_params = {"mode": self.opts.mode, "use_sim_time": lock, "bag_dir": str(self.opts.bag_dir),
@@ -236,6 +245,9 @@ class Loop:
         if self.tap is not None:
             self.tap.detach()
             self.tap = None
+        if self.delivery is not None:
+            self.delivery.detach()
+            self.delivery = None
         wind_down_error: HarnessError | None = None
         try:
             self._wind_down()
