@@ -9,6 +9,8 @@ Prints one table:
   timer → observer, estimator → controller → plant; no numerics) in the same process:
   achieved rate, tick-interval p99, command latency p50/p99/max, missed ticks, CPU.
 * **lockstep** — cycles per wall second of the deterministic loop.
+* both target runs (lockstep + recorder, real time without it) once more with every message over DDS
+  (``LoopOptions.intra_process`` off: no in-process delivery of estimate and command).
 * **replay** — `replay_offline` over the lockstep bag (× real time, estimator + observer),
   next to plain rosbags reading (AnyReader + deserialize of every message) of the same bag.
 
@@ -36,14 +38,14 @@ def cpu_s() -> float:
 
 
 def ours(mode: str, seconds: float, bag_dir: Path, *, record: bool = True,
-         recorder: str = "inprocess") -> tuple[dict[str, Any], Path | None]:
+         recorder: str = "inprocess", intra_process: bool = True) -> tuple[dict[str, Any], Path | None]:
     from lipschitz_ctl.config import load_scenario_config
     from lipschitz_ctl.harness import Loop, LoopOptions
     from lipschitz_ctl.harness.results import timing_metrics
 
     cfg = load_scenario_config("megatorque")
     opts = LoopOptions(mode=mode, seconds=seconds, bag_dir=bag_dir, record=record, recorder=recorder,
-                       bag_name=f"bench-{mode}-{recorder}-{time.time_ns()}")
+                       intra_process=intra_process, bag_name=f"bench-{mode}-{recorder}-{time.time_ns()}")
     with Loop("megatorque", cfg, opts) as loop:
         c0 = cpu_s()
         loop.run()
@@ -294,11 +296,15 @@ def _round_ratios(runs: dict[str, list[dict[str, Any]]]) -> dict[str, list[float
         "lockstep_ratio_to_limit", "lockstep_ratio_to_trivial", "cpu_ratio_to_limit",
         "cpu_ratio_to_limit_with_recorder", "cpu_ratio_to_trivial", "latency_ratio_to_trivial",
         "missed_ticks_ratio_to_trivial", "lockstep_ratio_to_limit_full_topology",
-        "cpu_ratio_to_limit_full_topology", "cpu_ratio_to_limit_with_recorder_full_topology")}
+        "cpu_ratio_to_limit_full_topology", "cpu_ratio_to_limit_with_recorder_full_topology",
+        "lockstep_ratio_to_limit_all_dds", "cpu_ratio_to_limit_all_dds")}
     for i in range(len(runs["num"])):
         num, b_rt, rt, rt_rec, b_ls, ls_rec = (runs[k][i] for k in ("num", "b_rt", "rt", "rt_rec", "b_ls", "ls_rec"))
         limit_cps = _limit_cps(b_ls, num)
         limit_cpu = _limit_cpu(b_rt, num)
+        if runs.get("ls_rec_dds"):
+            out["lockstep_ratio_to_limit_all_dds"].append(runs["ls_rec_dds"][i]["lockstep_cycles_per_s"] / limit_cps)
+            out["cpu_ratio_to_limit_all_dds"].append(_ratio(runs["rt_dds"][i].get("cpu_percent"), limit_cpu))
         if runs.get("b_ls_full"):
             full_cps, full_cpu = _limit_cps(runs["b_ls_full"][i], num), _limit_cpu(runs["b_rt_full"][i], num)
             out["lockstep_ratio_to_limit_full_topology"].append(ls_rec["lockstep_cycles_per_s"] / full_cps)
@@ -349,7 +355,8 @@ def run(quick: bool = False) -> Any:
     # of one evening), so a ratio of two runs minutes apart measured the machine as much as the code.
     with tempfile.TemporaryDirectory() as tmp:
         runs: dict[str, list[dict[str, Any]]] = {
-            k: [] for k in ("num", "b_rt", "b_rt_full", "rt", "rt_rec", "b_ls", "b_ls_full", "ls", "ls_rec")}
+            k: [] for k in ("num", "b_rt", "b_rt_full", "rt", "rt_rec", "b_ls", "b_ls_full", "ls", "ls_rec",
+                            "rt_dds", "ls_rec_dds")}
         bag = None
         for _ in range(rounds):
             runs["num"].append(numerics_alone(min(seconds, 10.0)))
@@ -362,7 +369,11 @@ def run(quick: bool = False) -> Any:
             runs["ls"].append(ours("lockstep", seconds, Path(tmp), record=False)[0])
             m, bag = ours("lockstep", seconds, Path(tmp))
             runs["ls_rec"].append(m)
-        num, b_rt, b_rt_full, rt, rt_rec, b_ls, b_ls_full, ls, ls_rec = (_medians(runs[k]) for k in runs)
+            # the same two target runs with every message over DDS (no in-process delivery)
+            runs["ls_rec_dds"].append(ours("lockstep", seconds, Path(tmp), intra_process=False)[0])
+            runs["rt_dds"].append(ours("realtime", seconds, Path(tmp), record=False, intra_process=False)[0])
+        num, b_rt, b_rt_full, rt, rt_rec, b_ls, b_ls_full, ls, ls_rec, rt_dds, ls_rec_dds = (
+            _medians(runs[k]) for k in runs)
         per_round = _round_ratios(runs)
         from lipschitz_ctl.harness import HarnessError
 
@@ -404,6 +415,11 @@ def run(quick: bool = False) -> Any:
                  _ratio(ls_proc["lockstep_cycles_per_s"], b_ls["lockstep_cycles_per_s"]) or "-"])
     rows.append(["lockstep + recorder vs limit (trivial cycle + numerics; ratio: median of the rounds' own)",
                  ls_rec["lockstep_cycles_per_s"], limit_cps, _median_of(per_round["lockstep_ratio_to_limit"])])
+    rows.append(["every message over DDS (intra_process off): lockstep + recorder cycles/s vs limit",
+                 ls_rec_dds["lockstep_cycles_per_s"], limit_cps,
+                 _median_of(per_round["lockstep_ratio_to_limit_all_dds"])])
+    rows.append(["every message over DDS: real-time CPU vs limit", rt_dds.get("cpu_percent"), limit_cpu,
+                 _median_of(per_round["cpu_ratio_to_limit_all_dds"])])
     rows.append(["trivial nodes, our full topology (+ command to the estimator, + /clock): lockstep cycles/s, "
                  "real-time CPU %",
                  b_ls_full["lockstep_cycles_per_s"], b_rt_full["cpu_percent"], "-"])
@@ -452,6 +468,11 @@ def run(quick: bool = False) -> Any:
         "cpu_ratio_to_limit": _median_of(per_round["cpu_ratio_to_limit"]),
         "cpu_ratio_to_limit_with_recorder": _median_of(per_round["cpu_ratio_to_limit_with_recorder"]),
         "cpu_limit_percent": limit_cpu,
+        # the target runs with every message over DDS (LoopOptions.intra_process False), same limits
+        "lockstep_with_recorder_all_dds_cycles_per_s": ls_rec_dds["lockstep_cycles_per_s"],
+        "realtime_all_dds_cpu_percent": rt_dds.get("cpu_percent"),
+        "lockstep_ratio_to_limit_all_dds": _median_of(per_round["lockstep_ratio_to_limit_all_dds"]),
+        "cpu_ratio_to_limit_all_dds": _median_of(per_round["cpu_ratio_to_limit_all_dds"]),
         # the same limits with the trivial nodes on every edge our graph has (baseline(full_topology=True))
         "baseline_full_topology_lockstep_cycles_per_s": b_ls_full["lockstep_cycles_per_s"],
         "baseline_full_topology_cpu_percent": b_rt_full["cpu_percent"],
