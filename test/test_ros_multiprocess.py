@@ -76,7 +76,13 @@ def test_nodes_as_processes_form_the_lockstep_loop(ament, tmp_path):
         for node in ("observer", "estimator", "controller"):
             procs[node].send_signal(signal.SIGINT)
         for node, p in procs.items():
-            assert p.wait(timeout=20) == 0, f"{node}: {(tmp_path / f'{node}.log').read_text()[-2000:]}"
+            try:
+                rc = p.wait(timeout=20)
+            except subprocess.TimeoutExpired:  # say what the process was doing (its log), not only that it hung
+                logs[node].flush()
+                tail = (tmp_path / f"{node}.log").read_text()[-2000:]
+                pytest.fail(f"{node} still running 20 s after its signal: {tail}")
+            assert rc == 0, f"{node}: {(tmp_path / f'{node}.log').read_text()[-2000:]}"
     finally:
         for p in procs.values():
             if p.poll() is None:
