@@ -311,10 +311,15 @@ def test_controller_stopped_mid_run_hold_ramp_zero_and_soft_restart(tmp_path):
         loop.wait_matched()
         plant.start()
         loop.spin_until(lambda: plant.ticks >= 200, 30.0, "200 ticks")
+        delivery = loop.delivery
         loop.executor.remove_node(ctl)
         removed = plant.ticks
+        handed, over_dds = delivery.delivered["/estimator/estimate"], delivery.sent_over_dds["/estimator/estimate"]
         loop.spin_until(lambda: plant.ticks >= removed + 100, 30.0, "100 ticks without the controller")
         assert plant.watchdog_active
+        # a node out of the executor gets nothing in-process: its estimates queue in its DDS reader
+        assert delivery.delivered["/estimator/estimate"] == handed
+        assert delivery.sent_over_dds["/estimator/estimate"] - over_dds >= 99
         back = plant.ticks
         loop.executor.add_node(ctl)
         loop.spin_until(lambda: plant.finished, 60.0, "the end of the run")

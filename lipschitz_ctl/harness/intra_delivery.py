@@ -20,6 +20,8 @@ Rules, per publication of a served topic:
 * sent over DDS as before (and not delivered in-process) whenever the publisher is matched with more
   subscriptions than the in-process ones served (another process's subscriber, a recorder over
   DDS): their readers then get it from DDS, the in-process subscribers too — exactly today's path;
+* sent over DDS as well while a served subscriber's node is not in the executor (the harness stops a
+  node by removing it: its messages then queue in its reader as before);
 * otherwise delivered in-process to every served subscription (the same bytes DDS would deliver:
   only raw subscriptions are served, and only publications that are CDR bytes; anything else goes
   over DDS).
@@ -62,10 +64,12 @@ class IntraProcessDelivery:
         self._queue: deque[tuple[Callable[[Any], None], Any]] = deque()
         self._depth = 0
         self._entries: dict[Any, Callable[[Any], None]] = {}  # subscription -> its own callback
-        self._local: dict[str, list[tuple[Any, Callable[[Any], None]]]] = {}  # topic -> served subscriptions
+        #: topic -> served (subscription, its callback, its node)
+        self._local: dict[str, list[tuple[Any, Callable[[Any], None], Any]]] = {}
         self._retired: list[Any] = []  # destroyed subscriptions, with their entry wrappers
         self._pubs: list[Any] = []
         self._nodes: list[Any] = []
+        self._executor: Any = None
         #: Messages handed to an in-process subscriber, per topic.
         self.delivered: dict[str, int] = {}
         #: Publications of a served topic sent over DDS instead (a subscriber outside the served ones).
@@ -80,12 +84,12 @@ class IntraProcessDelivery:
         nodes = list(nodes)
         for node in nodes:
             for sub in list(node.subscriptions):
-                self._add_subscription(sub)
+                self._add_subscription(sub, node)
             create, destroy = node.create_subscription, node.destroy_subscription
 
-            def create_subscription(*args: Any, _create: Any = create, **kwargs: Any) -> Any:
+            def create_subscription(*args: Any, _create: Any = create, _node: Any = node, **kwargs: Any) -> Any:
                 sub = _create(*args, **kwargs)
-                self._add_subscription(sub)
+                self._add_subscription(sub, _node)
                 return sub
 
             def destroy_subscription(sub: Any, _destroy: Any = destroy) -> Any:
@@ -99,6 +103,17 @@ class IntraProcessDelivery:
             for pub in list(node.publishers):
                 if pub.topic_name in self.topics and "publish" not in pub.__dict__:
                     self._serve(pub)
+
+    def bind_executor(self, executor: Any) -> None:
+        """Deliver in-process only while every served subscriber's node is in ``executor`` (a node removed
+        from it — the harness's way to stop a node — gets its messages from DDS again, queued as before)."""
+        self._executor = executor
+
+    def _all_spinning(self, local: list[tuple[Any, Any, Any]]) -> bool:
+        if self._executor is None:
+            return True
+        nodes = self._executor.get_nodes()
+        return all(node in nodes for _sub, _cb, node in local)
 
     def detach(self) -> None:
         """Make the queued deliveries, then restore every wrapped callback, publisher and node method
@@ -117,14 +132,14 @@ class IntraProcessDelivery:
         self._nodes.clear()
         self._local.clear()
 
-    def _add_subscription(self, sub: Any) -> None:
+    def _add_subscription(self, sub: Any, node: Any) -> None:
         if sub in self._entries:
             return
         inner = sub.callback
         self._entries[sub] = inner
         sub.callback = self._entry(inner)
         if sub.topic_name in self.topics and getattr(sub, "raw", False):
-            self._local.setdefault(sub.topic_name, []).append((sub, inner))
+            self._local.setdefault(sub.topic_name, []).append((sub, inner, node))
 
     def _remove_subscription(self, sub: Any) -> None:
         # The subscription keeps its entry wrapper: a node may destroy a subscription from inside its own
@@ -133,7 +148,7 @@ class IntraProcessDelivery:
         self._retired.append(sub)
         served = self._local.get(sub.topic_name)
         if served is not None:
-            served[:] = [(s, cb) for s, cb in served if s is not sub]
+            served[:] = [entry for entry in served if entry[0] is not sub]
 
     def _serve(self, pub: Any) -> None:
         topic = pub.topic_name
@@ -146,11 +161,11 @@ class IntraProcessDelivery:
 
         def publish(msg: Any) -> None:
             served = len(local)
-            if not served or type(msg) is not bytes or matched() > served:
+            if not served or type(msg) is not bytes or matched() > served or not self._all_spinning(local):
                 self.sent_over_dds[topic] += 1
                 send(msg)
                 return
-            for _sub, cb in local:
+            for _sub, cb, _node in local:
                 queue.append((cb, msg))
             self.delivered[topic] += served
             if self._depth == 0:  # published outside a callback (a timer, a caller): deliver now

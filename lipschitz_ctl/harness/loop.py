@@ -212,6 +212,8 @@ class Loop:
             self.executor = EventsExecutor(context=self.context)
             for node in self.nodes.values():
                 self.executor.add_node(node)
+            if self.delivery is not None:
+                self.delivery.bind_executor(self.executor)
         except BaseException:
             self.__exit__(None, None, None)
             raise
