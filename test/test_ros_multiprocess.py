@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from lipschitz_ctl.harness.processes import INSTALL, NODES, node_env
+from lipschitz_ctl.nodes.entry import STACK_DUMP_SIGNAL
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -78,8 +79,9 @@ def test_nodes_as_processes_form_the_lockstep_loop(ament, tmp_path):
         for node, p in procs.items():
             try:
                 rc = p.wait(timeout=20)
-            except subprocess.TimeoutExpired:  # say what the process was doing (its log), not only that it hung
-                logs[node].flush()
+            except subprocess.TimeoutExpired:  # say what the process was doing (its stacks), not only that it hung
+                p.send_signal(STACK_DUMP_SIGNAL)
+                time.sleep(1.0)
                 tail = (tmp_path / f"{node}.log").read_text()[-2000:]
                 pytest.fail(f"{node} still running 20 s after its signal: {tail}")
             assert rc == 0, f"{node}: {(tmp_path / f'{node}.log').read_text()[-2000:]}"

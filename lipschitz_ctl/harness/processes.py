@@ -164,11 +164,37 @@ class NodeProcess:
             self.popen.send_signal(sig)
 
     def wait(self, timeout: float) -> int:
-        """Wait (bounded) for the process to end; its exit status (negative: killed by that signal)."""
+        """Wait (bounded) for the process to end; its exit status (negative: killed by that signal).
+
+        Raises
+        ------
+        LaunchTimeout
+            Still running after ``timeout``: the message has its log tail with every thread's Python
+            stack (:data:`~lipschitz_ctl.nodes.entry.STACK_DUMP_SIGNAL`, asked for here).
+        """
         try:
             return self.popen.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
-            raise LaunchTimeout(f"{self.name} still running after {timeout} s\n{self.tail()}") from None
+            self.dump_stacks()
+            raise LaunchTimeout(f"{self.name} still running after {timeout} s\n{self.tail(12000)}") from None
+
+    def dump_stacks(self, settle_s: float = 1.0) -> None:
+        """Ask a running node process for every thread's Python stack (written to its log); with py-spy
+        installed beside this Python (a profiling tool, not a dependency), every thread's native stack too."""
+        from ..nodes.entry import STACK_DUMP_SIGNAL
+
+        if not self.alive:
+            return
+        self.popen.send_signal(STACK_DUMP_SIGNAL)
+        time.sleep(settle_s)
+        spy = Path(sys.executable).with_name("py-spy")
+        if spy.is_file() and self.alive:
+            try:
+                out = subprocess.run([str(spy), "dump", "--native", "--pid", str(self.pid)], capture_output=True,
+                                     text=True, timeout=30)
+                self._log.write(f"\n--- py-spy dump --native:\n{out.stdout}{out.stderr}".encode())
+            except (OSError, subprocess.SubprocessError) as exc:
+                self._log.write(f"\n--- py-spy dump failed: {exc}\n".encode())
 
     def kill(self) -> int:
         """SIGKILL (if running) and reap; the exit status."""

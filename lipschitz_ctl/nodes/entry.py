@@ -65,6 +65,10 @@ class StopRequest:
         return self
 
 
+#: Signal on which a node process writes every thread's Python stack to stderr (``faulthandler``).
+STACK_DUMP_SIGNAL = signal.SIGUSR1
+
+
 def _run(
     make: Callable[[Any], Any],
     argv: Sequence[str] | None,
@@ -79,7 +83,11 @@ def _run(
     (one line on stderr). Anything else (a bug) propagates with its traceback.
     """
     stop = StopRequest().install()  # first: before the slow imports below
+    import faulthandler
     import gc
+
+    # SIGUSR1: every thread's Python stack to stderr (the launcher asks for it when a node does not exit)
+    faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
 
     import rclpy
     from rclpy.context import Context
@@ -132,12 +140,61 @@ def _run(
         return 2
     finally:
         if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
+            # Out of the executor first, as the in-process harness does: a node still added to an
+            # EventsExecutor whose shutdown had not finished hung in destroy_node (rclpy's
+            # destroy_when_not_in_use) once in a few fault-suite runs at load, 20 s and more.
+            if node is not None:
+                try:
+                    executor.remove_node(node)
+                except Exception:  # the executor may already be shut down
+                    pass
+            executor.shutdown(timeout_sec=5.0)
         if node is not None:
             if on_exit is not None:
                 on_exit(node)
-            node.destroy_node()
+            if not _destroy_within(node, DESTROY_TIMEOUT_S):
+                _exit_now(f"destroy_node did not return within {DESTROY_TIMEOUT_S:g} s (rclpy waits for the "
+                          "node to be out of use); exiting without it")
         ctx.try_shutdown()
+
+
+#: How long a node process waits for rclpy's ``destroy_node`` at exit before it exits without it.
+DESTROY_TIMEOUT_S = 10.0
+
+
+def _destroy_within(node: Any, timeout_s: float) -> bool:
+    """``node.destroy_node()`` on a helper thread; whether it returned within ``timeout_s``.
+
+    rclpy 7's ``destroy_node`` ends in ``destroy_when_not_in_use``, which waits for every user of
+    the node's handle; once in a few fault-suite runs at load (the node out of the executor, the
+    executor shut down, every entity destroyed) it waited for good — a node that ignored Ctrl-C.
+    """
+    import threading
+
+    done = threading.Event()
+
+    def destroy() -> None:
+        try:
+            node.destroy_node()
+        finally:
+            done.set()
+
+    threading.Thread(target=destroy, name="destroy_node", daemon=True).start()
+    return done.wait(timeout_s)
+
+
+def _exit_now(why: str) -> None:
+    """Say why (with every thread's stack) and end the process with status 0, skipping the interpreter's
+    teardown, which would wait for the same rclpy handles. The node's own work is done by then: its loop
+    has stopped and ``on_exit`` ran (the recorder's bag is closed)."""
+    import faulthandler
+    import os
+
+    print(f"warning: {why}", file=sys.stderr)
+    faulthandler.dump_traceback(all_threads=True)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 # Each *_main imports its node module inside ``make`` (i.e. after _run installed the signal

@@ -79,3 +79,20 @@ def test_plant_exits_0_after_its_run_finished(launch):
     rcs = stop_and_collect([procs["plant"]], TERM)
     rcs |= stop_and_collect([procs[n] for n in ("observer", "estimator", "controller")], INT)
     assert_clean_exits(procs, rcs)
+
+
+def test_a_node_that_does_not_exit_reports_its_stacks(launch):
+    """A stop that times out says where the node is: the launcher asks for every thread's Python stack
+    (``STACK_DUMP_SIGNAL``) and the timeout's message carries it (a node is held here by ignoring its
+    stop signal: SIGCONT is not one, so the node keeps spinning)."""
+    from lipschitz_ctl.harness.processes import LaunchTimeout
+
+    g = launch("realtime")
+    proc = g.start("observer")
+    g.probe().wait_for_nodes(["observer"], 60)
+    proc.send(signal.SIGCONT)  # no stop: the wait below runs out
+    with pytest.raises(LaunchTimeout, match=r"still running after 0\.5 s") as err:
+        proc.wait(0.5)
+    text = str(err.value)
+    assert "Current thread" in text and "entry.py" in text and "_run" in text, text
+    assert stop_and_collect([proc], INT) == {"observer": 0}  # the dump did not disturb it
