@@ -193,7 +193,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         bag = None if args.recorder == "off" else args.bag
         recorder = "inprocess" if args.recorder == "off" else args.recorder
         result = run_scenario(scenario.name, cfg, out, mode=args.mode, seconds=args.seconds, bag_dir=bag,
-                              recorder=recorder)
+                              recorder=recorder, intra_process=args.transport == "intra")
     finish_result(scenario.name, result, out, as_json=args.json)
     return 0
 
@@ -249,6 +249,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="record in the loop's process what its nodes publish (default: intra-process, ~2 us per "
                    "message), in the loop's process over DDS (also other processes' publishers), in its own "
                    "process (the colcon recorder executable, as `ros2 bag record`), or not at all")
+    p.add_argument("--transport", choices=["intra", "dds"], default="intra",
+                   help="between the nodes of the loop's process: the estimate and the command handed over "
+                   "in-process, the joint states over DDS (default), or every message over DDS")
     p.set_defaults(func=cmd_run)
 
     import importlib

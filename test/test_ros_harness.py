@@ -417,6 +417,12 @@ def test_cli_run_prints_the_offline_keys_plus_timing(tmp_path, capfd):
     assert Path(m["bag"]).is_dir() and (Path(m["bag"]) / "metadata.yaml").is_file()
     shutil.rmtree(tmp_path / "bags")
     assert copy.deepcopy(m) == m
+    # every message over DDS: the same run, number for number
+    rc = cli.main(["run", "megatorque", "--mode", "lockstep", "--seconds", "0.4", "--json", "--transport", "dds",
+                   "--recorder", "off", "--out", str(tmp_path / "out-dds")])
+    assert rc == 0
+    m_dds = json.loads(capfd.readouterr().out)
+    assert m_dds["adaptive"] == m["adaptive"] and m_dds["bag"] is None
 
 
 def test_publish_mode_plays_the_bag_at_its_rate_with_a_clock(lockstep_runs):

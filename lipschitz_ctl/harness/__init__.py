@@ -47,6 +47,7 @@ def run_scenario(
     domain_id: int | None = None,
     node_overrides: dict[str, dict[str, Any]] | None = None,
     recorder: str = "inprocess",
+    intra_process: bool = True,
 ) -> ScenarioResult:
     """Run scenario ``name``'s nodes in-process for ``seconds`` and return metrics, figures and the bag.
 
@@ -58,6 +59,8 @@ def run_scenario(
     ``default_seconds``. ``recorder``:
     ``inprocess`` (on the loop's executor, intra-process), ``dds`` (on the loop's executor, subscribing
     over DDS) or ``process`` (the colcon ``recorder`` executable beside it, :attr:`LoopOptions.recorder`).
+    ``intra_process``: :attr:`LoopOptions.intra_process` (False: every message between the nodes over DDS;
+    the decentralized runs always use DDS).
     """
     if name in DECENTRALIZED_RUNS:  # one controller node per subsystem: its own loop (harness/large_scale.py)
         if recorder not in ("inprocess", "dds") and bag_dir is not None:
@@ -82,6 +85,7 @@ def run_scenario(
         domain_id=domain_id,
         node_overrides=dict(node_overrides or {}),
         recorder=recorder,
+        intra_process=intra_process,
     )
 
     def run(*, overrides: Mapping[str, Mapping[str, Any]] | None = None, record: bool | None = None) -> RunRecord:
