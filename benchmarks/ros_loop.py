@@ -127,12 +127,10 @@ def baseline(seconds: float, *, lockstep: bool = False, full_topology: bool = Fa
             state["pending"].setdefault(m.header.stamp.nanosec, set()).add("js")
             join(m.header.stamp.nanosec)
 
-        def on_array(key: str) -> Any:
-            def cb(m: Any) -> None:
-                k = int(m.data[0])
-                state["pending"].setdefault(k, set()).add(key)
-                join(k)
-            return cb
+        def on_est(m: Any) -> None:
+            k = int(m.data[0])
+            state["pending"].setdefault(k, set()).add("est")
+            join(k)
 
         def join(k: int) -> None:
             if state["pending"].get(k) == {"js", "est"}:
@@ -151,14 +149,10 @@ def baseline(seconds: float, *, lockstep: bool = False, full_topology: bool = Fa
         obs.create_subscription(JointState, "/b/joint_states", relay(pub_obs), q["/joint_states"])
         est.create_subscription(JointState, "/b/joint_states", relay(pub_est), q["/joint_states"])
         ctl.create_subscription(JointState, "/b/joint_states", on_js, q["/joint_states"])
-        ctl.create_subscription(Float64MultiArray, "/b/estimate", on_array("est"), q["/estimator/estimate"])
+        ctl.create_subscription(Float64MultiArray, "/b/estimate", on_est, q["/estimator/estimate"])
         plant.create_subscription(Float64MultiArray, "/b/commands", on_cmd, q["/joint_commands"])
-        if full_topology:
-            seen = {"commands": 0}
-
-            def on_command_seen(_m: Any) -> None:
-                seen["commands"] += 1
-            est.create_subscription(Float64MultiArray, "/b/commands", on_command_seen, q["/joint_commands"])
+        if full_topology:  # the estimator takes every command (its adaptation freeze), here to do nothing
+            est.create_subscription(Float64MultiArray, "/b/commands", lambda _m: None, q["/joint_commands"])
         ex = EventsExecutor(context=ctx)
         for n in (plant, obs, est, ctl):
             ex.add_node(n)
